@@ -1,0 +1,114 @@
+//! The one interface every controller implements (issue 2 item 6): measurement and time in,
+//! `(T, tau)` plus diagnostics out.
+
+use quad_plant::{State, Wrench};
+use serde::{Deserialize, Serialize};
+
+/// Which controller: the FMU's `controller` enumeration, in this order (1-based there).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ControllerKind {
+    Mpc,
+    MpcDob,
+    Pid,
+    Lqr,
+}
+
+impl ControllerKind {
+    pub const ALL: [ControllerKind; 4] = [Self::Mpc, Self::MpcDob, Self::Pid, Self::Lqr];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mpc => "mpc",
+            Self::MpcDob => "mpc_dob",
+            Self::Pid => "pid",
+            Self::Lqr => "lqr",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+}
+
+/// Outcome of one QP solve, as reported through the diagnostics and the FMU status outputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SolveStatus {
+    /// The layer has no QP (baselines).
+    #[default]
+    NotApplicable,
+    /// Solved to tolerance.
+    Solved,
+    /// Solved to the reduced tolerance; the solution was used.
+    AlmostSolved,
+    /// Failed or hit the iteration limit: the shifted previous plan was used.
+    Failed,
+}
+
+impl SolveStatus {
+    /// Integer code of the FMU status outputs: -1 n/a, 0 solved, 1 almost solved, 2 failed.
+    pub fn code(self) -> i32 {
+        match self {
+            Self::NotApplicable => -1,
+            Self::Solved => 0,
+            Self::AlmostSolved => 1,
+            Self::Failed => 2,
+        }
+    }
+}
+
+/// Per-layer figures of one control step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LayerStats {
+    /// Wall time of the layer's solve (s).
+    pub solve_time: f64,
+    pub iterations: u32,
+    pub status: SolveStatus,
+}
+
+/// What a control step reports besides its command.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostics {
+    /// First planned angles of the attitude layer (rad); the angle targets for the baselines.
+    pub phi_star: f64,
+    pub theta_star: f64,
+    /// Applied virtual input `tau' = eta_ddot` of the CTC (rad/s^2); the baselines report theirs too.
+    pub tau_prime: [f64; 3],
+    pub attitude: LayerStats,
+    pub torque: LayerStats,
+    /// Disturbance-acceleration estimate (m/s^2), zero for controllers without an observer.
+    pub d_hat: [f64; 3],
+    /// Wall time of the whole control step (s).
+    pub step_time: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    #[error("reference: {0}")]
+    Reference(#[from] crate::reference::ReferenceError),
+    #[error("parameters: {0}")]
+    Params(#[from] quad_plant::ParamError),
+    #[error("solver setup failed in the {layer} layer: {msg}")]
+    Solver { layer: &'static str, msg: String },
+    #[error("saved controller state is unusable: {0}")]
+    State(String),
+}
+
+/// A sampled-data controller: called once per sample period with the measurement taken at `t`,
+/// returns the command applied over `[t, t + dt]` (no hidden delay).
+pub trait Controller: Send {
+    fn kind(&self) -> ControllerKind;
+
+    /// One control step. Never fails: a failed solve falls back to the shifted previous plan and
+    /// says so in the diagnostics. Non-finite measurements are the caller's to refuse.
+    fn step(&mut self, t: f64, y: &State) -> (Wrench, Diagnostics);
+
+    /// Back to the state right after construction (previous inputs at hover, plans cleared).
+    fn reset(&mut self);
+
+    /// The dynamic state (previous inputs, shifted plans, observer), enough to continue bitwise
+    /// identically after `load_state` on a controller built from the same configuration.
+    fn save_state(&self) -> Vec<f64>;
+    fn load_state(&mut self, s: &[f64]) -> Result<(), ControllerError>;
+}

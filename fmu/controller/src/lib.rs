@@ -1,0 +1,14 @@
+//! Two-layer optimisation-based quadcopter controller (Nguyen, Prodan, Lefèvre), restated in
+//! `SPEC.md`: an offline flat B-spline reference (§4), an attitude MPC on the linearised
+//! translation dynamics (§5), a CTC-MPC torque layer (§6), an offset-free variant with a
+//! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
+
+pub mod controller;
+pub mod reference;
+pub mod tuning;
+
+pub use controller::{
+    Controller, ControllerError, ControllerKind, Diagnostics, LayerStats, SolveStatus,
+};
+pub use reference::{RefSample, Reference, ReferenceConfig, ReferenceError};
+pub use tuning::{AttitudeTuning, TorqueTuning, Tuning, TuningKind};

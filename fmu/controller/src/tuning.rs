@@ -1,0 +1,189 @@
+//! The two tunings of SPEC §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
+//! `default` changes only what SPEC §9/§9b and this project's measurements show must change.
+//! Every departure is listed in the README's tuning table with its measured effect.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TuningKind {
+    Default,
+    Paper,
+}
+
+impl TuningKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Default => "default",
+            Self::Paper => "paper",
+        }
+    }
+    pub fn from_name(s: &str) -> Option<Self> {
+        [Self::Default, Self::Paper].into_iter().find(|k| k.name() == s)
+    }
+}
+
+/// Top layer (SPEC §5): state `[xi; xi_dot]`, input `[T, phi, theta]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AttitudeTuning {
+    pub np: usize,
+    pub qx: [f64; 6],
+    pub qu: [f64; 3],
+    pub qdu: [f64; 3],
+    pub qtx: [f64; 6],
+    /// `|phi|, |theta| <= angle_max` (rad).
+    pub angle_max: f64,
+    /// Per-step change of `phi, theta` (rad).
+    pub dangle_max: f64,
+    /// `T in [t_min, t_max]` (N).
+    pub t_min: f64,
+    pub t_max: f64,
+    /// Per-step change of `T` (N).
+    pub dt_max: f64,
+}
+
+/// Lower layer (SPEC §6): state `[eta; eta_dot]`, input `tau'`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TorqueTuning {
+    pub np: usize,
+    pub qx: [f64; 6],
+    pub qu: [f64; 3],
+    pub qdu: [f64; 3],
+    pub qtx: [f64; 6],
+    /// `|phi|, |theta| <= angle_max` (rad), soft.
+    pub angle_max: f64,
+    /// Per-step change of `phi, theta` (rad), soft.
+    pub dangle_max: f64,
+    /// Per-step change of `psi` (rad), soft.
+    pub dpsi_max: f64,
+    /// `|tau'| <= taup_max` (rad/s^2), hard.
+    pub taup_max: f64,
+    /// Per-step change of `tau'` (rad/s^2), hard.
+    pub dtaup_max: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tuning {
+    pub kind: TuningKind,
+    /// Sample period (s).
+    pub dt: f64,
+    pub attitude: AttitudeTuning,
+    pub torque: TorqueTuning,
+    /// L1 penalty on the slack of every soft (angle) constraint.
+    pub slack_weight: f64,
+    /// Number of B-spline control points per axis of the reference (SPEC §4: 16 to 20).
+    pub n_ctrl: usize,
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+impl Tuning {
+    /// Tables 1 and 2 exactly as printed.
+    pub fn paper() -> Self {
+        Self {
+            kind: TuningKind::Paper,
+            dt: 0.01,
+            attitude: AttitudeTuning {
+                np: 10,
+                qx: [150.0, 150.0, 150.0, 1.0, 1.0, 1.0],
+                qu: [1.0, 5.0, 5.0],
+                qdu: [0.01, 0.01, 0.01],
+                qtx: [150.0, 150.0, 200.0, 1.0, 1.0, 1.0],
+                angle_max: 5.0 * DEG,
+                dangle_max: 0.1 * DEG,
+                t_min: 4.5,
+                t_max: 5.5,
+                dt_max: 0.003,
+            },
+            torque: TorqueTuning {
+                np: 8,
+                qx: [1000.0, 1000.0, 1000.0, 1.0, 1.0, 1.0],
+                qu: [1.5, 1.5, 1.0],
+                qdu: [0.0, 0.0, 0.0],
+                qtx: [100.0; 6],
+                angle_max: 10.0 * DEG,
+                dangle_max: 0.15 * DEG,
+                dpsi_max: 0.1 * DEG,
+                taup_max: 17.0 * DEG,
+                dtaup_max: 0.1 * DEG,
+            },
+            slack_weight: 1.0e4,
+            n_ctrl: 20,
+        }
+    }
+
+    /// The project's tuning: see the README's tuning table for each change and its measurement.
+    pub fn default_tuning() -> Self {
+        let mut t = Self::paper();
+        t.kind = TuningKind::Default;
+        // SPEC §9b: a 100 ms attitude horizon cannot anticipate the printed T rate bound.
+        t.attitude.np = 20;
+        // SPEC §9 cause 1: Qx = 1000 against Qu = 1.5 makes the inner loop slower than the outer one.
+        t.torque.qu = t.torque.qu.map(|q| q * 0.01);
+        // SPEC §9b: a resting min-snap reference needs 4-5x the printed tau' rate budget.
+        t.torque.dtaup_max = 10.0 * DEG;
+        t
+    }
+
+    pub fn of_kind(kind: TuningKind) -> Self {
+        match kind {
+            TuningKind::Default => Self::default_tuning(),
+            TuningKind::Paper => Self::paper(),
+        }
+    }
+
+    /// The consistency rules the FMU checks at `fmi2ExitInitializationMode`.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!("sample period {} s must be finite and > 0", self.dt));
+        }
+        let a = &self.attitude;
+        let q = &self.torque;
+        if a.np < 1 || q.np < 1 {
+            return Err("horizons must be at least 1".into());
+        }
+        if a.np < q.np + 1 {
+            return Err(format!(
+                "attitude horizon {} is shorter than torque horizon {} + 1: the torque layer tracks phi*(k+s) for s = 0..={}",
+                a.np, q.np, q.np
+            ));
+        }
+        let all = a
+            .qx
+            .iter()
+            .chain(&a.qu)
+            .chain(&a.qdu)
+            .chain(&a.qtx)
+            .chain(&q.qx)
+            .chain(&q.qu)
+            .chain(&q.qdu)
+            .chain(&q.qtx);
+        if all.clone().any(|w| !w.is_finite() || *w < 0.0) {
+            return Err("every weight must be finite and >= 0".into());
+        }
+        let bounds = [
+            ("attitude angle bound", a.angle_max),
+            ("attitude angle rate bound", a.dangle_max),
+            ("thrust rate bound", a.dt_max),
+            ("torque-layer angle bound", q.angle_max),
+            ("torque-layer angle rate bound", q.dangle_max),
+            ("psi rate bound", q.dpsi_max),
+            ("tau' bound", q.taup_max),
+            ("tau' rate bound", q.dtaup_max),
+        ];
+        for (name, v) in bounds {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} = {v} must be finite and > 0"));
+            }
+        }
+        if !(a.t_min.is_finite() && a.t_max.is_finite() && 0.0 <= a.t_min && a.t_min < a.t_max) {
+            return Err(format!(
+                "thrust bounds [{}, {}] N must satisfy 0 <= T_min < T_max",
+                a.t_min, a.t_max
+            ));
+        }
+        if !(self.slack_weight.is_finite() && self.slack_weight > 0.0) {
+            return Err("slack weight must be finite and > 0".into());
+        }
+        Ok(())
+    }
+}
