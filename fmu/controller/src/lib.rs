@@ -4,6 +4,7 @@
 //! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
 
 pub mod controller;
+pub mod ctc;
 pub mod reference;
 pub mod tuning;
 

@@ -82,3 +82,21 @@ pub enum ReferenceError {
     #[error("reference: the spline problem has no solution: {0}")]
     Infeasible(String),
 }
+
+// The items below are the contract of this module, filled in by the reference work:
+//
+// pub struct Reference { .. }          // Clone + Send + Sync
+// impl Reference {
+//     pub fn new(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError>;
+//     pub fn t_start(&self) -> f64;
+//     pub fn t_end(&self) -> f64;
+//     /// Clamped to [t_start, t_end]: before the start and after the end it holds the end
+//     /// point at rest.
+//     pub fn sample(&self, t: f64) -> RefSample;
+//     /// Peak values and per-step changes against every Table 1 bound at sample period dt.
+//     pub fn bound_report(&self, dt: f64) -> BoundReport;
+// }
+// /// Flatness map (SPEC §4): a = acc + g e3 - F_drag(vel)/m - d_hat; T = m|a|; angles from zb, psi.
+// pub fn flat_thrust_angles(model: &QuadParams, acc: [f64; 3], vel: [f64; 3], psi: f64, d_hat: [f64; 3]) -> (f64, f64, f64);
+#[allow(dead_code)]
+fn _contract(_: &QuadParams) {}
