@@ -80,3 +80,26 @@ impl ModelDescription {
         s
     }
 }
+
+impl ModelDescription {
+    /// The `SimpleType` with this name.
+    pub fn simple_type(&self, name: &str) -> Option<&SimpleType> {
+        self.type_definitions.iter().find(|t| t.name == name)
+    }
+
+    /// The `Unit` with this name.
+    pub fn unit(&self, name: &str) -> Option<&Unit> {
+        self.unit_definitions.iter().find(|u| u.name == name)
+    }
+
+    /// The unit of a Real variable: its own `unit`, else its declared type's.
+    pub fn unit_of<'a>(&'a self, v: &'a ScalarVariable) -> Option<&'a str> {
+        let r = v.real_attrs()?;
+        r.unit.as_deref().or_else(
+            || match &self.simple_type(r.declared_type.as_deref()?)?.kind {
+                SimpleTypeKind::Real { unit, .. } => unit.as_deref(),
+                _ => None,
+            },
+        )
+    }
+}

@@ -139,7 +139,7 @@ impl Default for BaseUnit {
     }
 }
 
-/// `Unit/DisplayUnit`: `value_unit = factor * value_display + offset`.
+/// `Unit/DisplayUnit`: `value_display = factor * value_unit + offset` (FMI 2.0 section 2.2.2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DisplayUnit {
     pub name: String,
