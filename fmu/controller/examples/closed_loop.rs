@@ -1,0 +1,246 @@
+//! In-process closed-loop study (SPEC §7): every scenario x controller for a tuning, as a table
+//! beside the paper's Table 3 or as JSON lines.
+//!
+//! ```text
+//! cargo run --release -p quad-controller --example closed_loop -- --json
+//! cargo run --release -p quad-controller --example closed_loop -- --scenario 2 --controller mpc_dob --csv run.csv
+//! cargo run --release -p quad-controller --example closed_loop -- --variant 2   # README tuning table
+//! ```
+//!
+//! `--variant I` runs the `paper` tuning with the first `I` changes of `VARIANTS` applied
+//! (cumulatively); `--variant` with the last index is the `default` tuning. It reproduces the
+//! README's "paper, then each change that leads to default" table.
+
+use clap::Parser;
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::mpc::TwoLayerMpc;
+use quad_controller::study::{self, RunResult, Scenario};
+use quad_controller::{Controller, ControllerKind, Reference, ReferenceConfig, Tuning, TuningKind};
+use quad_plant::QuadParams;
+use std::io::Write;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The changes from `paper` to `default`, in the order the README's table applies them.
+type Change = (&'static str, fn(&mut Tuning));
+const VARIANTS: [Change; 3] = [
+    ("attitude Np 10 -> 20", |t| t.attitude.np = 20),
+    ("torque Qu x 0.01", |t| {
+        t.torque.qu = t.torque.qu.map(|q| q * 0.01)
+    }),
+    ("tau' rate bound 0.1 -> 10 deg/s^2 per step", |t| {
+        t.torque.dtaup_max = 10.0 * DEG
+    }),
+];
+
+#[derive(Parser, Debug)]
+#[command(about = "Closed-loop study of the two-layer MPC and the baselines (SPEC §7)")]
+struct Args {
+    /// One JSON object per line instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Scenario 1 (drag) or 2 (drag + gust); both if omitted.
+    #[arg(long)]
+    scenario: Option<u32>,
+    /// mpc, mpc_dob, pid or lqr; all if omitted.
+    #[arg(long)]
+    controller: Option<String>,
+    /// default or paper.
+    #[arg(long, default_value = "default")]
+    tuning: String,
+    /// `paper` plus the first I changes of the README's tuning table (overrides --tuning).
+    #[arg(long)]
+    variant: Option<usize>,
+    /// Observer bandwidth of mpc_dob (rad/s), for the observer study.
+    #[arg(long, hide = true)]
+    observer_bandwidth: Option<f64>,
+    /// Number of spline control points of the reference (overrides the tuning's).
+    #[arg(long, hide = true)]
+    n_ctrl: Option<usize>,
+    /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.
+    #[arg(long, hide = true)]
+    plain_reference: bool,
+    /// Write the time series of the run(s) to this CSV file.
+    #[arg(long)]
+    csv: Option<String>,
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("closed_loop: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> Result<(), String> {
+    let args = Args::parse();
+    let (mut tuning, tuning_name) = match args.variant {
+        Some(i) => {
+            if i > VARIANTS.len() {
+                return Err(format!(
+                    "--variant {i}: there are {} changes (0..={})",
+                    VARIANTS.len(),
+                    VARIANTS.len()
+                ));
+            }
+            let mut t = Tuning::paper();
+            for (_, f) in &VARIANTS[..i] {
+                f(&mut t);
+            }
+            if i > 0 {
+                eprintln!(
+                    "variant {i}: paper + {}",
+                    VARIANTS[..i]
+                        .iter()
+                        .map(|v| v.0)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            (t, format!("variant{i}"))
+        }
+        None => {
+            let k = TuningKind::from_name(&args.tuning)
+                .ok_or_else(|| format!("--tuning {}: expected default or paper", args.tuning))?;
+            (Tuning::of_kind(k), k.name().to_string())
+        }
+    };
+    let scenarios = match args.scenario {
+        None => Scenario::ALL.to_vec(),
+        Some(n) => vec![
+            Scenario::from_number(n).ok_or_else(|| format!("--scenario {n}: expected 1 or 2"))?,
+        ],
+    };
+    let kinds = match &args.controller {
+        None => ControllerKind::ALL.to_vec(),
+        Some(name) => vec![
+            ControllerKind::from_name(name)
+                .ok_or_else(|| format!("--controller {name}: expected mpc, mpc_dob, pid or lqr"))?,
+        ],
+    };
+    if let Some(n) = args.n_ctrl {
+        tuning.n_ctrl = n;
+    }
+    let model = QuadParams::default();
+    let reference = if args.plain_reference {
+        let cfg = ReferenceConfig {
+            n_ctrl: tuning.n_ctrl,
+            ..ReferenceConfig::default()
+        };
+        Reference::new(&cfg, &model).map_err(|e| e.to_string())?
+    } else {
+        reference_for(&tuning, &model, ReferenceConfig::default()).map_err(|e| e.to_string())?
+    };
+    let reference = Arc::new(reference);
+    let mut results = Vec::new();
+    for &sc in &scenarios {
+        for &kind in &kinds {
+            let mut ctrl: Box<dyn Controller> = match (kind, args.observer_bandwidth) {
+                (ControllerKind::MpcDob, Some(bw)) => Box::new(
+                    TwoLayerMpc::with_bandwidth(&tuning, &model, reference.clone(), true, bw)
+                        .map_err(|e| e.to_string())?,
+                ),
+                _ => build_controller(kind, &tuning, &model, reference.clone())
+                    .map_err(|e| e.to_string())?,
+            };
+            let r = study::run_with(sc, ctrl.as_mut(), &tuning, &model, &reference)
+                .map_err(|e| e.to_string())?;
+            if args.json {
+                println!("{}", json_line(&r, &tuning_name));
+            }
+            results.push(r);
+        }
+    }
+    if !args.json {
+        print_table(&results, &tuning_name);
+    }
+    if let Some(path) = &args.csv {
+        let mut f = std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?;
+        writeln!(f, "{}", study::csv_header()).map_err(|e| format!("{path}: {e}"))?;
+        for r in &results {
+            for line in study::csv_lines(r) {
+                writeln!(f, "{line}").map_err(|e| format!("{path}: {e}"))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn json_line(r: &RunResult, tuning: &str) -> String {
+    let m = &r.metrics;
+    serde_json::json!({
+        "scenario": r.scenario.number(),
+        "controller": r.kind.name(),
+        "tuning": tuning,
+        "iae": m.iae,
+        "rmse": m.rmse,
+        "max_err": m.max_err,
+        "violations": m.violations,
+        "violations_paper": m.violations_paper,
+        "worst_violation": m.worst_violation,
+        "effort": m.effort,
+        "step_us_p50": m.step_us_p50,
+        "step_us_p99": m.step_us_p99,
+        "step_us_max": m.step_us_max,
+        "solver_failures": m.solver_failures,
+    })
+    .to_string()
+}
+
+fn print_table(results: &[RunResult], tuning: &str) {
+    println!(
+        "tuning: {tuning}    (paper, Table 3: IAE 0.0134 scenario 1, 0.2688 scenario 2; 61 ms per step)"
+    );
+    println!(
+        "{:<3} {:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>8} {:>8} {:>9} {:>5}  {}",
+        "sc",
+        "ctrl",
+        "IAE",
+        "paper",
+        "RMSE",
+        "max err",
+        "viol",
+        "v.pap",
+        "worst",
+        "p50 us",
+        "p99 us",
+        "max us",
+        "fail",
+        "note"
+    );
+    for r in results {
+        let m = &r.metrics;
+        let paper = if r.scenario == Scenario::One {
+            0.0134
+        } else {
+            0.2688
+        };
+        let note = r
+            .diverged
+            .as_ref()
+            .map(|(t, w)| format!("diverged at {t:.2} s: {w}"))
+            .unwrap_or_default();
+        println!(
+            "{:<3} {:<8} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>6} {:>6} {:>9.2e} {:>8.0} {:>8.0} {:>9.0} {:>5}  {}",
+            r.scenario.number(),
+            r.kind.name(),
+            m.iae,
+            paper,
+            m.rmse,
+            m.max_err,
+            m.violations,
+            m.violations_paper,
+            m.worst_violation,
+            m.step_us_p50,
+            m.step_us_p99,
+            m.step_us_max,
+            m.solver_failures,
+            note
+        );
+    }
+}

@@ -1,0 +1,47 @@
+//! Factory: one constructor for every controller kind, so a study (or the FMU) swaps only a
+//! parameter (SPEC §8).
+
+use crate::baselines::lqr::Lqr;
+use crate::baselines::pid::Pid;
+use crate::controller::{Controller, ControllerError, ControllerKind};
+use crate::mpc::TwoLayerMpc;
+use crate::reference::{Reference, ReferenceConfig};
+use crate::tuning::Tuning;
+use quad_plant::QuadParams;
+use std::sync::Arc;
+
+/// Builds the controller `kind` for `tuning` with the nominal `model`, tracking `reference`.
+/// Validates the tuning and the model first.
+pub fn build_controller(
+    kind: ControllerKind,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: Arc<Reference>,
+) -> Result<Box<dyn Controller>, ControllerError> {
+    tuning.validate().map_err(ControllerError::Config)?;
+    model.validate()?;
+    Ok(match kind {
+        ControllerKind::Mpc => Box::new(TwoLayerMpc::new(tuning, model, reference, false)?),
+        ControllerKind::MpcDob => Box::new(TwoLayerMpc::new(tuning, model, reference, true)?),
+        ControllerKind::Pid => Box::new(Pid::new(tuning, model, reference)?),
+        ControllerKind::Lqr => Box::new(Lqr::new(tuning, model, reference)?),
+    })
+}
+
+/// The reference a controller with `tuning` tracks: `cfg` (waypoints, times, degree, yaw) with
+/// the tuning's number of control points and the derivative limits that make the flat inputs
+/// fit the tuning's enforced bounds (SPEC §9b: bound-aware spline, `ReferenceConfig::with_limits_for`).
+pub fn reference_for(
+    tuning: &Tuning,
+    model: &QuadParams,
+    cfg: ReferenceConfig,
+) -> Result<Reference, ControllerError> {
+    tuning.validate().map_err(ControllerError::Config)?;
+    model.validate()?;
+    let cfg = ReferenceConfig {
+        n_ctrl: tuning.n_ctrl,
+        ..cfg
+    }
+    .with_limits_for(tuning, model)?;
+    Ok(Reference::new(&cfg, model)?)
+}

@@ -1,0 +1,484 @@
+//! Top layer: MPC attitude controller (SPEC §5, paper 3.1, eq. 4-9).
+//!
+//! Model: `xi_ddot = (T/m) R(phi, theta, psi) e3 - g e3 + F_drag(xi_dot)/m + d`, with the
+//! controller's nominal drag, no wind, and `d` the observer's estimate (zero for `mpc`). It is
+//! linearised at every predicted sample `j = 0..Np-1` at the reference point `(x_j, u_j, psi_j)`
+//! (time-varying along the horizon). `psi_j` is the measured yaw shifted by the reference's yaw
+//! change over the horizon (SPEC §5: psi is taken from the measurement, it is no decision variable).
+//!
+//! Per inertial axis `i` the linearised model is `xi_ddot_i = D_i v_i + w_i` with `D_i` the drag
+//! slope and `w_i = (B_j u)_i + c_i` (`c` the affine residue), constant over a step. It is
+//! discretised exactly (zero-order hold; SPEC §9 found Euler about 20 % worse):
+//! `v+ = e v + dt phi1 w`, `p+ = p + dt phi1 v + dt^2 phi2 w` with `e = exp(D dt)`,
+//! `phi1 = (e - 1)/(D dt)`, `phi2 = (e - 1 - D dt)/(D dt)^2`.
+//!
+//! Condensed QP in the deviations `z_s = u_s - u_ref_s` (3 Np variables):
+//! `J = sum_{s=1}^{Np-1} |x_s - x_ref_s|^2_Qx + |x_Np - x_ref_Np|^2_Qtx
+//!      + sum_{s=0}^{Np-1} |z_s|^2_Qu + |u_s - u_{s-1}|^2_Qdu` (eq. 7-9; the `s = 0` state term is
+//! a constant), `u_{-1}` the input applied at the previous sample (hover at the start). The
+//! Hessian is built per axis in O(Np^2) with a backward Riccati-like sweep instead of forming
+//! the prediction matrices. Constraints (Table 1, hard): the input box and the per-step change
+//! of every input over the whole horizon, the first against `u_{-1}` (eq. 5-6). All of them are
+//! rows of a constant matrix; only `P`, `q` and `b` change from step to step.
+
+use super::qp::{Qp, dense_upper, upper_index};
+use crate::controller::{ControllerError, LayerStats, SolveStatus};
+use crate::reference::{RefSample, flat_thrust_angles};
+use crate::tuning::AttitudeTuning;
+use quad_plant::QuadParams;
+use quad_plant::kinematics::r_e3;
+
+/// Per-axis ZOH coefficients of one step: `p+ = p + a01 v + b0 w`, `v+ = a11 v + b1 w`.
+#[derive(Clone, Copy, Debug, Default)]
+struct AxisStep {
+    a01: f64,
+    a11: f64,
+    b0: f64,
+    b1: f64,
+}
+
+impl AxisStep {
+    fn zoh(slope: f64, dt: f64) -> Self {
+        let x = slope * dt;
+        // Series below 1e-4: the closed forms lose digits to cancellation there.
+        let (e, phi1, phi2) = if x.abs() < 1e-4 {
+            (
+                1.0 + x + x * x / 2.0 + x * x * x / 6.0,
+                1.0 + x / 2.0 + x * x / 6.0 + x * x * x / 24.0,
+                0.5 + x / 6.0 + x * x / 24.0 + x * x * x / 120.0,
+            )
+        } else {
+            let em1 = x.exp_m1();
+            (em1 + 1.0, em1 / x, (em1 - x) / (x * x))
+        };
+        Self {
+            a01: dt * phi1,
+            a11: e,
+            b0: dt * dt * phi2,
+            b1: dt * phi1,
+        }
+    }
+}
+
+/// `d/du [(T/m) R e3]` at `u = [T, phi, theta]` and yaw `psi`, rows = inertial axes.
+fn input_jacobian(m: f64, u: [f64; 3], psi: f64) -> [[f64; 3]; 3] {
+    let (sf, cf) = u[1].sin_cos();
+    let (st, ct) = u[2].sin_cos();
+    let (sp, cp) = psi.sin_cos();
+    let t = u[0] / m;
+    let r = r_e3([u[1], u[2], psi]);
+    let dphi = [-sf * st * cp + cf * sp, -sf * st * sp - cf * cp, -sf * ct];
+    let dtheta = [cf * ct * cp, cf * ct * sp, -cf * st];
+    std::array::from_fn(|i| [r[i] / m, t * dphi[i], t * dtheta[i]])
+}
+
+pub struct AttitudeMpc {
+    n: usize,
+    dt: f64,
+    model: QuadParams,
+    tun: AttitudeTuning,
+    qp: Qp,
+    // Per-step work buffers, sized at construction (no allocation in `step`).
+    uref: Vec<[f64; 3]>,
+    bc: Vec<[[f64; 3]; 3]>,
+    steps: Vec<[AxisStep; 3]>,
+    wfree: Vec<[f64; 3]>,
+    /// Free response minus reference, `s = 0..=Np` (index 0 unused).
+    efree: Vec<[f64; 6]>,
+    /// Per axis: `H_w(r, q)` for `r <= q` (row-major `Np x Np`), the gradient in `w`, and the
+    /// running column `g_{q+1, r}` of the condensation.
+    hw: [Vec<f64>; 3],
+    gw: [Vec<f64>; 3],
+    gcol: Vec<[f64; 2]>,
+    hq: Vec<[f64; 2]>,
+    svec: Vec<[f64; 3]>,
+    /// The plan `u_s` (absolute), `s = 0..Np-1`; after a failed solve, the shifted previous one.
+    plan: Vec<[f64; 3]>,
+    /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
+    u_prev: [f64; 3],
+}
+
+impl AttitudeMpc {
+    /// Builds the QP once. `refs` are `Np + 1` reference samples (from the start of the
+    /// trajectory) used only to give the solver representative data for its equilibration.
+    pub fn new(
+        tun: &AttitudeTuning,
+        dt: f64,
+        model: &QuadParams,
+        refs: &[RefSample],
+    ) -> Result<Self, ControllerError> {
+        let n = tun.np;
+        if refs.len() != n + 1 {
+            return Err(ControllerError::Config(format!(
+                "attitude layer: {} reference samples given, {} needed",
+                refs.len(),
+                n + 1
+            )));
+        }
+        let nv = 3 * n;
+        let m = 4 * nv;
+        // Constant constraint matrix: rows per (s, c): box up, box low, rate up, rate low.
+        let mut dense = vec![0.0; m * nv];
+        for s in 0..n {
+            for c in 0..3 {
+                let j = 3 * s + c;
+                let row = 4 * j;
+                dense[row * nv + j] = 1.0;
+                dense[(row + 1) * nv + j] = -1.0;
+                dense[(row + 2) * nv + j] = 1.0;
+                dense[(row + 3) * nv + j] = -1.0;
+                if s > 0 {
+                    dense[(row + 2) * nv + j - 3] = -1.0;
+                    dense[(row + 3) * nv + j - 3] = 1.0;
+                }
+            }
+        }
+        let a = super::qp::csc_from_dense(m, nv, &dense);
+        let hover = [model.hover_thrust(), 0.0, 0.0];
+        let mut me = Self {
+            n,
+            dt,
+            model: *model,
+            tun: *tun,
+            // Placeholder data; replaced below by a representative problem before the solver
+            // is created, so its equilibration sees realistic magnitudes.
+            qp: Qp::new(
+                "attitude",
+                dense_upper(nv, identity_upper(nv)),
+                vec![0.0; nv],
+                a.clone(),
+                vec![1.0; m],
+                100,
+            )?,
+            uref: vec![[0.0; 3]; n],
+            bc: vec![[[0.0; 3]; 3]; n],
+            steps: vec![[AxisStep::default(); 3]; n],
+            wfree: vec![[0.0; 3]; n],
+            efree: vec![[0.0; 6]; n + 1],
+            hw: std::array::from_fn(|_| vec![0.0; n * n]),
+            gw: std::array::from_fn(|_| vec![0.0; n]),
+            gcol: vec![[0.0; 2]; n],
+            hq: vec![[0.0; 2]; n],
+            svec: vec![[0.0; 3]; n + 1],
+            plan: vec![hover; n],
+            u_prev: hover,
+        };
+        let r0 = &refs[0];
+        let x0 = [
+            r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
+        ];
+        me.prepare(x0, r0.eta[2], refs, [0.0; 3]);
+        me.qp = Qp::new(
+            "attitude",
+            dense_upper(nv, me.qp.p.clone()),
+            me.qp.q.clone(),
+            a,
+            me.qp.b.clone(),
+            100,
+        )?;
+        Ok(me)
+    }
+
+    pub fn horizon(&self) -> usize {
+        self.n
+    }
+
+    /// The plan `[T, phi, theta]` at `s = 0..Np-1`; entry 0 is what was applied.
+    pub fn plan(&self) -> &[[f64; 3]] {
+        &self.plan
+    }
+
+    pub fn u_prev(&self) -> [f64; 3] {
+        self.u_prev
+    }
+
+    /// Writes `P`, `q`, `b` for the measured state `x0 = [xi; xi_dot]`, measured yaw, the
+    /// reference at `t_k + s dt`, `s = 0..=Np`, and the disturbance estimate.
+    fn prepare(&mut self, x0: [f64; 6], psi_meas: f64, refs: &[RefSample], d_hat: [f64; 3]) {
+        let n = self.n;
+        let dt = self.dt;
+        let mass = self.model.m;
+        let g = self.model.g;
+        let psi0_ref = refs[0].eta[2];
+        // Linearisation points and discretisation along the horizon.
+        for s in 0..n {
+            let r = &refs[s];
+            let psi = psi_meas + (r.eta[2] - psi0_ref);
+            // Input reference through the flat map of a_ref - d_hat (SPEC §9: the target
+            // correction is what makes the estimate useful); d_hat = 0 gives the flat input.
+            let (t_ref, phi_ref, theta_ref) =
+                flat_thrust_angles(&self.model, r.acc, r.vel, psi, d_hat);
+            let u = [t_ref, phi_ref, theta_ref];
+            self.uref[s] = u;
+            self.bc[s] = input_jacobian(mass, u, psi);
+            let slope = self.model.drag_jacobian(r.vel);
+            let drag = self.model.drag_force(r.vel);
+            let re3 = r_e3([u[1], u[2], psi]);
+            for i in 0..3 {
+                let d_i = slope[i] / mass;
+                let f_i = t_ref / mass * re3[i] - if i == 2 { g } else { 0.0 }
+                    + drag[i] / mass
+                    + d_hat[i];
+                // w = B u + c with c = f - D v_j - B u_j: at u = u_ref, w = f - D v_j.
+                self.wfree[s][i] = f_i - d_i * r.vel[i];
+                self.steps[s][i] = AxisStep::zoh(d_i, dt);
+            }
+        }
+        // Free response (z = 0, i.e. u = u_ref) and its tracking error.
+        let mut x = x0;
+        for s in 0..n {
+            for i in 0..3 {
+                let st = self.steps[s][i];
+                let (p, v) = (x[i], x[3 + i]);
+                let w = self.wfree[s][i];
+                x[i] = p + st.a01 * v + st.b0 * w;
+                x[3 + i] = st.a11 * v + st.b1 * w;
+            }
+            let r = &refs[s + 1];
+            for i in 0..3 {
+                self.efree[s + 1][i] = x[i] - r.pos[i];
+                self.efree[s + 1][3 + i] = x[3 + i] - r.vel[i];
+            }
+        }
+        // Per axis: backward sweep S_t = Q_t + A_t' S_{t+1} A_t, lambda_t = Q_t e_t + A_t' lambda_{t+1},
+        // then H_w(r, q) = g_{q+1,r}' S_{q+1} b_q and grad_w(r) = b_r' lambda_{r+1}.
+        for ax in 0..3 {
+            let qw = |s: usize| -> (f64, f64) {
+                if s == n {
+                    (self.tun.qtx[ax], self.tun.qtx[3 + ax])
+                } else {
+                    (self.tun.qx[ax], self.tun.qx[3 + ax])
+                }
+            };
+            // S as [s00, s01, s11], lambda as [l0, l1]; svec[t] holds S_t, t = 1..=N.
+            let (qp_n, qv_n) = qw(n);
+            self.svec[n] = [qp_n, 0.0, qv_n];
+            let e = self.efree[n];
+            let mut lam = [qp_n * e[ax], qv_n * e[3 + ax]];
+            self.gw[ax][n - 1] = {
+                let b = self.steps[n - 1][ax];
+                b.b0 * lam[0] + b.b1 * lam[1]
+            };
+            for t in (1..n).rev() {
+                let st = self.steps[t][ax];
+                let sn = self.svec[t + 1];
+                // A = [[1, a01], [0, a11]]; A' S A.
+                let s00 = sn[0];
+                let s01 = sn[0] * st.a01 + sn[1] * st.a11;
+                let s11 = st.a01 * (sn[0] * st.a01 + sn[1] * st.a11)
+                    + st.a11 * (sn[1] * st.a01 + sn[2] * st.a11);
+                let (qp_t, qv_t) = qw(t);
+                self.svec[t] = [s00 + qp_t, s01, s11 + qv_t];
+                let e = self.efree[t];
+                lam = [
+                    qp_t * e[ax] + lam[0],
+                    qv_t * e[3 + ax] + st.a01 * lam[0] + st.a11 * lam[1],
+                ];
+                let b = self.steps[t - 1][ax];
+                self.gw[ax][t - 1] = b.b0 * lam[0] + b.b1 * lam[1];
+            }
+            for q in 0..n {
+                let b = self.steps[q][ax];
+                let s = self.svec[q + 1];
+                self.hq[q] = [s[0] * b.b0 + s[1] * b.b1, s[1] * b.b0 + s[2] * b.b1];
+            }
+            let hw = &mut self.hw[ax];
+            for q in 0..n {
+                let st = self.steps[q][ax];
+                // Advance the column: g_{q+1,r} = A_q g_{q,r} for r < q, g_{q+1,q} = b_q.
+                for r in 0..q {
+                    let gv = self.gcol[r];
+                    self.gcol[r] = [gv[0] + st.a01 * gv[1], st.a11 * gv[1]];
+                }
+                self.gcol[q] = [st.b0, st.b1];
+                let h = self.hq[q];
+                for r in 0..=q {
+                    let gv = self.gcol[r];
+                    hw[r * n + q] = gv[0] * h[0] + gv[1] * h[1];
+                }
+            }
+        }
+        // Assemble P (upper triangle, column j = 3q + c2, rows i = 3r + c1 <= j).
+        let qu = self.tun.qu;
+        let qdu = self.tun.qdu;
+        for q in 0..n {
+            for c2 in 0..3 {
+                let j = 3 * q + c2;
+                for r in 0..=q {
+                    let c1_end = if r == q { c2 + 1 } else { 3 };
+                    for c1 in 0..c1_end {
+                        let mut v = 0.0;
+                        for ax in 0..3 {
+                            v += self.hw[ax][r * n + q] * self.bc[r][ax][c1] * self.bc[q][ax][c2];
+                        }
+                        if r == q && c1 == c2 {
+                            v += qu[c2] + if q + 1 < n { 2.0 * qdu[c2] } else { qdu[c2] };
+                        } else if r + 1 == q && c1 == c2 {
+                            v -= qdu[c2];
+                        }
+                        self.qp.p[upper_index(3 * r + c1, j)] = v;
+                    }
+                }
+            }
+        }
+        // q and b.
+        let umin = [self.tun.t_min, -self.tun.angle_max, -self.tun.angle_max];
+        let umax = [self.tun.t_max, self.tun.angle_max, self.tun.angle_max];
+        let du = [self.tun.dt_max, self.tun.dangle_max, self.tun.dangle_max];
+        for s in 0..n {
+            for c in 0..3 {
+                let j = 3 * s + c;
+                let prev = if s == 0 {
+                    self.u_prev[c]
+                } else {
+                    self.uref[s - 1][c]
+                };
+                let dref = self.uref[s][c] - prev;
+                let dref_next = if s + 1 < n {
+                    self.uref[s + 1][c] - self.uref[s][c]
+                } else {
+                    0.0
+                };
+                let mut gq = qdu[c] * (dref - dref_next);
+                for ax in 0..3 {
+                    gq += self.gw[ax][s] * self.bc[s][ax][c];
+                }
+                self.qp.q[j] = gq;
+                let row = 4 * j;
+                self.qp.b[row] = umax[c] - self.uref[s][c];
+                self.qp.b[row + 1] = self.uref[s][c] - umin[c];
+                self.qp.b[row + 2] = du[c] - dref;
+                self.qp.b[row + 3] = du[c] + dref;
+            }
+        }
+    }
+
+    /// One step: solve, or on failure shift the previous plan; then clip the first input into
+    /// its box and rate bounds (the solver's ~1e-8 tolerance is coarser than the 1e-9 violation
+    /// count) and make it the applied input.
+    pub fn step(
+        &mut self,
+        x0: [f64; 6],
+        psi_meas: f64,
+        refs: &[RefSample],
+        d_hat: [f64; 3],
+    ) -> LayerStats {
+        self.prepare(x0, psi_meas, refs, d_hat);
+        let stats = self.qp.solve(true);
+        if stats.status == SolveStatus::Failed {
+            self.plan.copy_within(1.., 0);
+        } else {
+            for s in 0..self.n {
+                for c in 0..3 {
+                    self.plan[s][c] = self.qp.x[3 * s + c] + self.uref[s][c];
+                }
+            }
+        }
+        let umin = [self.tun.t_min, -self.tun.angle_max, -self.tun.angle_max];
+        let umax = [self.tun.t_max, self.tun.angle_max, self.tun.angle_max];
+        let du = [self.tun.dt_max, self.tun.dangle_max, self.tun.dangle_max];
+        for c in 0..3 {
+            let lo = umin[c].max(self.u_prev[c] - du[c]);
+            let hi = umax[c].min(self.u_prev[c] + du[c]);
+            let v = self.plan[0][c];
+            self.plan[0][c] = if v.is_nan() {
+                self.u_prev[c]
+            } else {
+                v.clamp(lo, hi)
+            };
+        }
+        self.u_prev = self.plan[0];
+        stats
+    }
+
+    pub fn reset(&mut self) {
+        let hover = [self.model.hover_thrust(), 0.0, 0.0];
+        self.plan.fill(hover);
+        self.u_prev = hover;
+    }
+
+    /// `u_prev` then the plan, `3 (Np + 1)` values.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(&self.u_prev);
+        for u in &self.plan {
+            out.extend_from_slice(u);
+        }
+    }
+
+    pub fn state_len(&self) -> usize {
+        3 * (self.n + 1)
+    }
+
+    pub fn load(&mut self, s: &[f64]) {
+        self.u_prev.copy_from_slice(&s[..3]);
+        for (k, u) in self.plan.iter_mut().enumerate() {
+            u.copy_from_slice(&s[3 + 3 * k..6 + 3 * k]);
+        }
+    }
+}
+
+fn identity_upper(n: usize) -> Vec<f64> {
+    let mut v = vec![0.0; n * (n + 1) / 2];
+    for j in 0..n {
+        v[upper_index(j, j)] = 1.0;
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ZOH coefficients match a fine Euler integration of `v' = D v + w`, `p' = v`.
+    #[test]
+    fn zoh_matches_integration() {
+        for slope in [0.0, -1e-6, -0.3, -5.0] {
+            let dt = 0.01;
+            let st = AxisStep::zoh(slope, dt);
+            let (mut p, mut v) = (0.3, -0.7);
+            let w = 1.7;
+            let k = 100_000;
+            let h = dt / k as f64;
+            for _ in 0..k {
+                let (p0, v0) = (p, v);
+                // Midpoint.
+                let vm = v0 + 0.5 * h * (slope * v0 + w);
+                p = p0 + h * vm;
+                v = v0 + h * (slope * vm + w);
+            }
+            let pz = 0.3 + st.a01 * -0.7 + st.b0 * w;
+            let vz = st.a11 * -0.7 + st.b1 * w;
+            assert!((p - pz).abs() < 1e-12, "slope {slope}: p {p} vs {pz}");
+            assert!((v - vz).abs() < 1e-12, "slope {slope}: v {v} vs {vz}");
+        }
+    }
+
+    /// The input Jacobian matches central differences of `(T/m) R e3`.
+    #[test]
+    fn input_jacobian_matches_differences() {
+        let m = 0.5;
+        let u = [5.1, 0.07, -0.04];
+        let psi = 0.3;
+        let jac = input_jacobian(m, u, psi);
+        let f = |u: [f64; 3]| -> [f64; 3] {
+            let r = r_e3([u[1], u[2], psi]);
+            r.map(|x| u[0] / m * x)
+        };
+        for c in 0..3 {
+            let h = 1e-6;
+            let mut up = u;
+            let mut um = u;
+            up[c] += h;
+            um[c] -= h;
+            let (fp, fm) = (f(up), f(um));
+            for i in 0..3 {
+                let d = (fp[i] - fm[i]) / (2.0 * h);
+                assert!(
+                    (d - jac[i][c]).abs() < 1e-7,
+                    "d f_{i}/d u_{c}: {d} vs {}",
+                    jac[i][c]
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,162 @@
+//! Disturbance observer of `mpc_dob` (offset-free MPC): an additive acceleration disturbance
+//! `d` (3) in `xi_ddot = (T/m) R(eta) e3 - g e3 + F_drag(xi_dot)/m + d`, modelled as constant,
+//! estimated per axis by a discrete Luenberger observer on `[xi_dot; d]` from the measured
+//! velocity, the thrust applied over the last sample and the measured attitude.
+//!
+//! Prediction over `[t_{k-1}, t_k]`: `v^- = v_hat + dt (a_nom + d_hat)` with `a_nom` the nominal
+//! acceleration averaged over both ends of the interval (trapezoid on the measured attitudes and
+//! velocities, the held thrust), so a nominal plant with no wind gives `d_hat` near zero.
+//! Correction with the innovation `e = v_k - v^-`: `v_hat = v^- + l1 e`, `d_hat += l2 e`.
+//! The error dynamics `[[1-l1, (1-l1) dt], [-l2, 1 - l2 dt]]` have characteristic polynomial
+//! `z^2 - (2 - l1 - l2 dt) z + (1 - l1)`, so poles `z1, z2` give `l1 = 1 - z1 z2`,
+//! `l2 = (1 - z1)(1 - z2)/dt`. Both poles are placed at `exp(-omega dt)`.
+
+use quad_plant::QuadParams;
+use quad_plant::kinematics::r_e3;
+
+/// Observer bandwidth (rad/s): both poles at `exp(-omega dt)`. Chosen for scenario 2's 8 s
+/// 1-cos gust (see the README's observer table): faster tracks the gust's rise with less lag,
+/// slower filters less of the attitude transients the nominal model does not see.
+pub const OBSERVER_BANDWIDTH: f64 = 4.0;
+
+#[derive(Clone, Debug)]
+pub struct DisturbanceObserver {
+    model: QuadParams,
+    dt: f64,
+    l1: f64,
+    l2: f64,
+    v_hat: [f64; 3],
+    d_hat: [f64; 3],
+    /// Last sample's measured velocity, attitude and applied thrust; `has_prev = false` before
+    /// the first sample.
+    has_prev: bool,
+    prev_v: [f64; 3],
+    prev_eta: [f64; 3],
+    prev_thrust: f64,
+}
+
+/// Number of f64 in the saved state.
+pub const OBSERVER_STATE_LEN: usize = 3 + 3 + 1 + 3 + 3 + 1;
+
+impl DisturbanceObserver {
+    pub fn new(model: &QuadParams, dt: f64, bandwidth: f64) -> Self {
+        let z = (-bandwidth * dt).exp();
+        Self {
+            model: *model,
+            dt,
+            l1: 1.0 - z * z,
+            l2: (1.0 - z) * (1.0 - z) / dt,
+            v_hat: [0.0; 3],
+            d_hat: [0.0; 3],
+            has_prev: false,
+            prev_v: [0.0; 3],
+            prev_eta: [0.0; 3],
+            prev_thrust: 0.0,
+        }
+    }
+
+    fn nominal_acc(&self, v: [f64; 3], eta: [f64; 3], thrust: f64) -> [f64; 3] {
+        let m = self.model.m;
+        let r = r_e3(eta);
+        let drag = self.model.drag_force(v);
+        std::array::from_fn(|i| {
+            thrust / m * r[i] + drag[i] / m - if i == 2 { self.model.g } else { 0.0 }
+        })
+    }
+
+    /// Takes the measurement at `t_k`; returns the estimate `d_hat` to use at this step.
+    pub fn update(&mut self, v: [f64; 3], eta: [f64; 3]) -> [f64; 3] {
+        if !self.has_prev {
+            self.v_hat = v;
+            return self.d_hat;
+        }
+        let a0 = self.nominal_acc(self.prev_v, self.prev_eta, self.prev_thrust);
+        let a1 = self.nominal_acc(v, eta, self.prev_thrust);
+        for i in 0..3 {
+            let pred = self.v_hat[i] + self.dt * (0.5 * (a0[i] + a1[i]) + self.d_hat[i]);
+            let e = v[i] - pred;
+            self.v_hat[i] = pred + self.l1 * e;
+            self.d_hat[i] += self.l2 * e;
+        }
+        self.d_hat
+    }
+
+    /// Records what was measured and applied at `t_k`, for the prediction to `t_{k+1}`.
+    pub fn record(&mut self, v: [f64; 3], eta: [f64; 3], thrust: f64) {
+        self.has_prev = true;
+        self.prev_v = v;
+        self.prev_eta = eta;
+        self.prev_thrust = thrust;
+    }
+
+    pub fn d_hat(&self) -> [f64; 3] {
+        self.d_hat
+    }
+
+    pub fn reset(&mut self) {
+        self.v_hat = [0.0; 3];
+        self.d_hat = [0.0; 3];
+        self.has_prev = false;
+        self.prev_v = [0.0; 3];
+        self.prev_eta = [0.0; 3];
+        self.prev_thrust = 0.0;
+    }
+
+    pub fn save(&self, out: &mut Vec<f64>) {
+        out.extend_from_slice(&self.v_hat);
+        out.extend_from_slice(&self.d_hat);
+        out.push(if self.has_prev { 1.0 } else { 0.0 });
+        out.extend_from_slice(&self.prev_v);
+        out.extend_from_slice(&self.prev_eta);
+        out.push(self.prev_thrust);
+    }
+
+    pub fn load(&mut self, s: &[f64]) {
+        self.v_hat.copy_from_slice(&s[0..3]);
+        self.d_hat.copy_from_slice(&s[3..6]);
+        self.has_prev = s[6] != 0.0;
+        self.prev_v.copy_from_slice(&s[7..10]);
+        self.prev_eta.copy_from_slice(&s[10..13]);
+        self.prev_thrust = s[13];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A constant acceleration disturbance on the nominal model is learnt with no offset.
+    #[test]
+    fn learns_a_constant_disturbance() {
+        let p = QuadParams::default();
+        let dt = 0.01;
+        let mut obs = DisturbanceObserver::new(&p, dt, OBSERVER_BANDWIDTH);
+        let d = [0.3, -0.2, 0.1];
+        let eta = [0.02, -0.01, 0.0];
+        let thrust = p.hover_thrust();
+        let mut v = [0.0; 3];
+        for _ in 0..1000 {
+            let est = obs.update(v, eta);
+            let _ = est;
+            obs.record(v, eta, thrust);
+            // Truth: the same nominal model plus d, fine RK2 over the sample.
+            let k = 100;
+            let h = dt / k as f64;
+            for _ in 0..k {
+                let a = obs.nominal_acc(v, eta, thrust);
+                let vm: [f64; 3] = std::array::from_fn(|i| v[i] + 0.5 * h * (a[i] + d[i]));
+                let am = obs.nominal_acc(vm, eta, thrust);
+                v = std::array::from_fn(|i| v[i] + h * (am[i] + d[i]));
+            }
+        }
+        let est = obs.update(v, eta);
+        for i in 0..3 {
+            assert!(
+                (est[i] - d[i]).abs() < 1e-3,
+                "axis {i}: {} vs {}",
+                est[i],
+                d[i]
+            );
+        }
+    }
+}

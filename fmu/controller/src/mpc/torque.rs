@@ -1,0 +1,277 @@
+//! Lower layer: CTC-MPC torque controller (SPEC §6, paper 3.2, eq. 10-15).
+//!
+//! After the computed torque (eq. 11) each axis is a double integrator `eta_ddot = tau'`, so the
+//! layer is three decoupled QPs, one per axis, each with horizon `Np`. Discretisation: exact ZOH,
+//! `eta+ = eta + dt eta_dot + dt^2/2 tau'`, `eta_dot+ = eta_dot + dt tau'`. This departs from the
+//! paper's Euler form (eq. 14, `eta+ = eta + dt eta_dot`), which ignores the effect of `tau'(k)`
+//! on `eta(k+1)`; the ZOH form is what the plant does under a held `tau'`.
+//!
+//! Index alignment ("same", SPEC §9): the predicted `eta(k+s)`, `s = 1..Np`, tracks the attitude
+//! layer's planned `phi*(k+s)`, `theta*(k+s)` (its input applied over `[t_{k+s}, t_{k+s+1}]`),
+//! which is why the attitude horizon must be at least `Np + 1`. The yaw tracks the flat
+//! `psi_ref(t_{k+s})`. The `eta_dot(k+s)` reference is the flat `eta_dot_ref(t_{k+s})` (SPEC §9:
+//! differences of `phi*` diverged) and the `tau'(k+s)` reference, `s = 0..Np-1`, the flat
+//! `eta_ddot_ref(t_{k+s})`.
+//!
+//! Cost per axis: `sum_{s=1}^{Np-1} qx_eta e_eta(s)^2 + qx_rate e_rate(s)^2` + the same with `Qtx`
+//! at `s = Np`, `+ sum_{s=0}^{Np-1} Qu (tau'_s - tau'_ref,s)^2 + Qdu (tau'_s - tau'_{s-1})^2`,
+//! plus `slack_weight` times the sum of the slacks (an exact L1 penalty).
+//! Constraints: `|tau'| <= taup_max` and `|tau'_s - tau'_{s-1}| <= dtaup_max` hard (the first
+//! against the `tau'` applied at the previous sample, 0 at the start); the per-step angle change
+//! (`dangle_max` for roll and pitch, `dpsi_max` for yaw, the first against the measured angle)
+//! and, for roll and pitch, `|eta| <= angle_max`, soft with nonnegative slacks per predicted step.
+//! Every QP is feasible (the inputs alone satisfy their hard bounds by holding `tau'_{-1}`).
+//! The Hessian is constant; only `q` and `b` change.
+
+use super::qp::{Qp, csc_from_dense, dense_upper_leading, upper_index};
+use crate::controller::{ControllerError, LayerStats, SolveStatus};
+use crate::tuning::TorqueTuning;
+
+/// Per-step data of one axis.
+pub struct AxisInput<'a> {
+    /// Measured angle and rate at `t_k`.
+    pub eta0: f64,
+    pub rate0: f64,
+    /// References at `s = 1..=Np` (index `s - 1`).
+    pub eta_ref: &'a [f64],
+    pub rate_ref: &'a [f64],
+    /// `tau'` references at `s = 0..Np-1`.
+    pub taup_ref: &'a [f64],
+}
+
+struct Axis {
+    qp: Qp,
+    /// Soft angle bound on this axis (roll, pitch), none on yaw.
+    bounded: bool,
+    dangle_max: f64,
+    /// Weights: angle and rate at `s < Np`, and at `s = Np`; input and input rate.
+    qa: f64,
+    qr: f64,
+    qta: f64,
+    qtr: f64,
+    qu: f64,
+    qdu: f64,
+    plan: Vec<f64>,
+    prev: f64,
+}
+
+pub struct TorqueMpc {
+    n: usize,
+    dt: f64,
+    tun: TorqueTuning,
+    slack_weight: f64,
+    axes: [Axis; 3],
+    /// `G_eta[s-1][r]`: coefficient of `tau'_r` in `eta(k+s)`, row-major `Np x Np`.
+    g_eta: Vec<f64>,
+}
+
+impl TorqueMpc {
+    pub fn new(tun: &TorqueTuning, dt: f64, slack_weight: f64) -> Result<Self, ControllerError> {
+        let n = tun.np;
+        let mut g_eta = vec![0.0; n * n];
+        for s in 1..=n {
+            for r in 0..s {
+                g_eta[(s - 1) * n + r] = dt * dt * ((s - r) as f64 - 0.5);
+            }
+        }
+        let build = |ax: usize| -> Result<Axis, ControllerError> {
+            let bounded = ax < 2;
+            let nv = if bounded { 3 * n } else { 2 * n };
+            let m = if bounded { 10 * n } else { 7 * n };
+            let mut a = vec![0.0; m * nv];
+            let mut set = |i: usize, j: usize, v: f64| a[i * nv + j] = v;
+            for r in 0..n {
+                set(r, r, 1.0);
+                set(n + r, r, -1.0);
+                set(2 * n + r, r, 1.0);
+                set(3 * n + r, r, -1.0);
+                if r > 0 {
+                    set(2 * n + r, r - 1, -1.0);
+                    set(3 * n + r, r - 1, 1.0);
+                }
+            }
+            // Angle change eta(k+s) - eta(k+s-1) = dt eta_dot(k+s-1) + dt^2/2 tau'_{s-1}:
+            // dt^2 on tau'_r for r < s-1, dt^2/2 on tau'_{s-1}. Slack rho_s at column n + s - 1.
+            for s in 1..=n {
+                for r in 0..s {
+                    let c = if r + 1 == s { 0.5 * dt * dt } else { dt * dt };
+                    set(4 * n + s - 1, r, c);
+                    set(5 * n + s - 1, r, -c);
+                }
+                set(4 * n + s - 1, n + s - 1, -1.0);
+                set(5 * n + s - 1, n + s - 1, -1.0);
+                set(6 * n + s - 1, n + s - 1, -1.0);
+                if bounded {
+                    for r in 0..s {
+                        let c = g_eta[(s - 1) * n + r];
+                        set(7 * n + s - 1, r, c);
+                        set(8 * n + s - 1, r, -c);
+                    }
+                    set(7 * n + s - 1, 2 * n + s - 1, -1.0);
+                    set(8 * n + s - 1, 2 * n + s - 1, -1.0);
+                    set(9 * n + s - 1, 2 * n + s - 1, -1.0);
+                }
+            }
+            let qa = tun.qx[ax];
+            let qr = tun.qx[3 + ax];
+            let qta = tun.qtx[ax];
+            let qtr = tun.qtx[3 + ax];
+            let qu = tun.qu[ax];
+            let qdu = tun.qdu[ax];
+            // Constant Hessian of J (P = 2 H in the 1/2 z'Pz form).
+            let mut p = vec![0.0; n * (n + 1) / 2];
+            for j in 0..n {
+                for i in 0..=j {
+                    let mut h = 0.0;
+                    for s in 1..=n {
+                        let (wa, wr) = if s == n { (qta, qtr) } else { (qa, qr) };
+                        // eta_dot(k+s) = eta_dot0 + dt sum_{r<s} tau'_r.
+                        let gr_i = if i < s { dt } else { 0.0 };
+                        let gr_j = if j < s { dt } else { 0.0 };
+                        h +=
+                            wa * g_eta[(s - 1) * n + i] * g_eta[(s - 1) * n + j] + wr * gr_i * gr_j;
+                    }
+                    if i == j {
+                        h += qu + if j + 1 < n { 2.0 * qdu } else { qdu };
+                    } else if i + 1 == j {
+                        h -= qdu;
+                    }
+                    p[upper_index(i, j)] = 2.0 * h;
+                }
+            }
+            let mut q = vec![0.0; nv];
+            q[n..].fill(slack_weight);
+            let dangle_max = if bounded {
+                tun.dangle_max
+            } else {
+                tun.dpsi_max
+            };
+            let mut b = vec![0.0; m];
+            b[..2 * n].fill(tun.taup_max);
+            b[2 * n..4 * n].fill(tun.dtaup_max);
+            b[4 * n..6 * n].fill(dangle_max);
+            if bounded {
+                b[7 * n..9 * n].fill(tun.angle_max);
+            }
+            let qp = Qp::new(
+                "torque",
+                dense_upper_leading(nv, n, p),
+                q,
+                csc_from_dense(m, nv, &a),
+                b,
+                100,
+            )?;
+            Ok(Axis {
+                qp,
+                bounded,
+                dangle_max,
+                qa,
+                qr,
+                qta,
+                qtr,
+                qu,
+                qdu,
+                plan: vec![0.0; n],
+                prev: 0.0,
+            })
+        };
+        Ok(Self {
+            n,
+            dt,
+            tun: *tun,
+            slack_weight,
+            axes: [build(0)?, build(1)?, build(2)?],
+            g_eta,
+        })
+    }
+
+    pub fn horizon(&self) -> usize {
+        self.n
+    }
+
+    /// Solves axis `ax` (0 roll, 1 pitch, 2 yaw) and returns the clipped `tau'` to apply.
+    pub fn step_axis(&mut self, ax: usize, inp: &AxisInput) -> (f64, LayerStats) {
+        let n = self.n;
+        let dt = self.dt;
+        let tun = self.tun;
+        let w = self.slack_weight;
+        let g_eta = &self.g_eta;
+        let a = &mut self.axes[ax];
+        // Gradient of J in tau' (q = 2 g), slacks weighted linearly.
+        for r in 0..n {
+            let mut g = -a.qu * inp.taup_ref[r];
+            if r == 0 {
+                g -= a.qdu * a.prev;
+            }
+            for s in (r + 1)..=n {
+                let (wa, wr) = if s == n { (a.qta, a.qtr) } else { (a.qa, a.qr) };
+                let e_eta = inp.eta0 + s as f64 * dt * inp.rate0 - inp.eta_ref[s - 1];
+                let e_rate = inp.rate0 - inp.rate_ref[s - 1];
+                g += wa * g_eta[(s - 1) * n + r] * e_eta + wr * dt * e_rate;
+            }
+            a.qp.q[r] = 2.0 * g;
+        }
+        a.qp.q[n..].fill(w);
+        // Right-hand sides that depend on the step's data.
+        a.qp.b[2 * n] = tun.dtaup_max + a.prev;
+        a.qp.b[3 * n] = tun.dtaup_max - a.prev;
+        let free_change = dt * inp.rate0;
+        for s in 1..=n {
+            a.qp.b[4 * n + s - 1] = a.dangle_max - free_change;
+            a.qp.b[5 * n + s - 1] = a.dangle_max + free_change;
+            if a.bounded {
+                let free = inp.eta0 + s as f64 * dt * inp.rate0;
+                a.qp.b[7 * n + s - 1] = tun.angle_max - free;
+                a.qp.b[8 * n + s - 1] = tun.angle_max + free;
+            }
+        }
+        let stats = a.qp.solve(false);
+        if stats.status == SolveStatus::Failed {
+            a.plan.copy_within(1.., 0);
+        } else {
+            a.plan.copy_from_slice(&a.qp.x[..n]);
+        }
+        let lo = (-tun.taup_max).max(a.prev - tun.dtaup_max);
+        let hi = tun.taup_max.min(a.prev + tun.dtaup_max);
+        let v = a.plan[0];
+        let v = if v.is_nan() { a.prev } else { v.clamp(lo, hi) };
+        a.plan[0] = v;
+        a.prev = v;
+        (v, stats)
+    }
+
+    pub fn prev(&self) -> [f64; 3] {
+        std::array::from_fn(|i| self.axes[i].prev)
+    }
+
+    pub fn plan(&self, ax: usize) -> &[f64] {
+        &self.axes[ax].plan
+    }
+
+    pub fn reset(&mut self) {
+        for a in &mut self.axes {
+            a.plan.fill(0.0);
+            a.prev = 0.0;
+        }
+    }
+
+    pub fn state_len(&self) -> usize {
+        3 * (self.n + 1)
+    }
+
+    pub fn save(&self, out: &mut Vec<f64>) {
+        for a in &self.axes {
+            out.push(a.prev);
+            out.extend_from_slice(&a.plan);
+        }
+    }
+
+    pub fn load(&mut self, s: &[f64]) {
+        let n = self.n;
+        for (k, a) in self.axes.iter_mut().enumerate() {
+            let base = k * (n + 1);
+            a.prev = s[base];
+            a.plan.copy_from_slice(&s[base + 1..base + 1 + n]);
+        }
+    }
+}
