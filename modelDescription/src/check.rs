@@ -391,8 +391,9 @@ fn check_variables(md: &ModelDescription, p: &mut Problems) {
             }
         }
 
-        check_variability_and_initial(v, &el, p);
-        check_start(v, &el, p);
+        // With an illegal combination or initial (reported), the start rules would only repeat it.
+        let consistent = check_variability_and_initial(v, &el, p);
+        check_start(v, consistent, &el, p);
         check_kind(md, v, &el, p);
     }
 
@@ -408,7 +409,8 @@ fn check_variables(md: &ModelDescription, p: &mut Problems) {
     }
 }
 
-fn check_variability_and_initial(v: &ScalarVariable, el: &str, p: &mut Problems) {
+/// False when the (causality, variability, initial) triple is illegal.
+fn check_variability_and_initial(v: &ScalarVariable, el: &str, p: &mut Problems) -> bool {
     let is_real = matches!(v.kind, VariableKind::Real(_));
     let variability = v.effective_variability();
     if !is_real {
@@ -429,16 +431,19 @@ fn check_variability_and_initial(v: &ScalarVariable, el: &str, p: &mut Problems)
             "{el}: causality '{}' with variability '{}' is not allowed",
             v.causality, variability
         ));
-        return;
+        return false;
     }
     if let Some(init) = v.initial {
         let legal = legal_initials(v.causality, variability);
+        if legal.contains(&init) {
+            return true;
+        }
         if legal.is_empty() {
             p.add(format!(
                 "{el}: causality '{}' with variability '{}' allows no initial attribute, found '{init}'",
                 v.causality, variability
             ));
-        } else if !legal.contains(&init) {
+        } else {
             let list: Vec<&str> = legal.iter().map(|i| i.as_str()).collect();
             p.add(format!(
                 "{el}: initial '{init}' is not allowed with causality '{}' and variability '{}' (allowed: {})",
@@ -447,18 +452,20 @@ fn check_variability_and_initial(v: &ScalarVariable, el: &str, p: &mut Problems)
                 list.join(", ")
             ));
         }
+        return false;
     }
+    true
 }
 
-fn check_start(v: &ScalarVariable, el: &str, p: &mut Problems) {
+fn check_start(v: &ScalarVariable, consistent: bool, el: &str, p: &mut Problems) {
     let has = v.kind.has_start();
-    let initial = v.effective_initial();
+    let initial = if consistent {
+        v.effective_initial()
+    } else {
+        None
+    };
     let needs = v.causality == Causality::Input
-        || matches!(
-            initial,
-            Some(Initial::Exact | Initial::Approx)
-                if legal_combination(v.causality, v.effective_variability())
-        );
+        || matches!(initial, Some(Initial::Exact | Initial::Approx));
     if needs && !has {
         let why = if v.causality == Causality::Input {
             "an input".to_string()
@@ -511,14 +518,17 @@ fn declared<'a>(
     }
 }
 
+/// `own_bounds`: the variable sets min or max itself (else a bad pair is its type's, reported there).
 fn check_range<T: PartialOrd + std::fmt::Display + Copy>(
     el: &str,
     min: Option<T>,
     max: Option<T>,
     start: Option<T>,
+    own_bounds: bool,
     p: &mut Problems,
 ) {
     if let (Some(lo), Some(hi)) = (min, max)
+        && own_bounds
         && lo > hi
     {
         p.add(format!("{el}: min={lo} > max={hi}"));
@@ -559,7 +569,14 @@ fn check_kind(md: &ModelDescription, v: &ScalarVariable, el: &str, p: &mut Probl
             if r.unit.is_some() || r.display_unit.is_some() {
                 check_unit_refs(md, el, unit, r.display_unit.as_deref(), p);
             }
-            check_range(el, r.min.or(t_min), r.max.or(t_max), r.start, p);
+            check_range(
+                el,
+                r.min.or(t_min),
+                r.max.or(t_max),
+                r.start,
+                r.min.is_some() || r.max.is_some(),
+                p,
+            );
             if let Some(d) = r.derivative {
                 match d
                     .checked_sub(1)
@@ -593,7 +610,14 @@ fn check_kind(md: &ModelDescription, v: &ScalarVariable, el: &str, p: &mut Probl
                 Some(SimpleTypeKind::Integer { min, max, .. }) => (*min, *max),
                 _ => (None, None),
             };
-            check_range(el, n.min.or(t_min), n.max.or(t_max), n.start, p);
+            check_range(
+                el,
+                n.min.or(t_min),
+                n.max.or(t_max),
+                n.start,
+                n.min.is_some() || n.max.is_some(),
+                p,
+            );
         }
         VariableKind::Boolean { .. } => {}
         VariableKind::String { start } => p.xml_opt(el, "start", start),
@@ -618,9 +642,9 @@ fn check_kind(md: &ModelDescription, v: &ScalarVariable, el: &str, p: &mut Probl
                 // min/max default to the smallest/largest item value.
                 let lo = e.min.or(items.iter().map(|it| it.value).min());
                 let hi = e.max.or(items.iter().map(|it| it.value).max());
-                check_range(el, lo, hi, e.start, p);
+                check_range(el, lo, hi, e.start, e.min.is_some() || e.max.is_some(), p);
             } else {
-                check_range(el, e.min, e.max, e.start, p);
+                check_range(el, e.min, e.max, e.start, true, p);
             }
         }
     }

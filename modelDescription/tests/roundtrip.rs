@@ -31,7 +31,7 @@ fn floats_round_trip_bitwise() {
         1.0 / 3.0,
         -2.5e-7,
         1e-5,
-        9.999999999999999e15,
+        f64::from_bits(1e16f64.to_bits() - 1),
         1e16,
         1e300,
         5e-324,
