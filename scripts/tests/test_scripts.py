@@ -1,0 +1,187 @@
+"""Issue 5: the scripts against the packaged FMUs and the Rust harness."""
+
+import csv
+import json
+import math
+import re
+import subprocess
+import zipfile
+from collections import Counter
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+
+import compare
+import cosim
+import sweep
+from conftest import PYTHON, REPO, SCRIPTS
+from test_fmus import cargo_json
+
+COMPARED = ("iae", "rmse", "max_err", "violations")
+
+
+def script(name, *args, timeout=1800):
+    return subprocess.run([PYTHON, str(SCRIPTS / name), *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO)
+
+
+def test_cosim_json_equals_harness_study(fmu_dir):
+    p = script("cosim.py", "--json", "--fmu-dir", str(fmu_dir))
+    assert p.returncode == 0, p.stderr
+    ours = [json.loads(x) for x in p.stdout.splitlines()]
+    assert len(ours) == len(cosim.SCENARIOS) * len(cosim.CONTROLLERS)
+    for rec in ours:
+        assert list(rec) == ["scenario", "controller", "tuning", *cosim.METRIC_FIELDS]
+    theirs = {(str(r["scenario"]), r["controller"], r.get("tuning", "default")): r
+              for r in cargo_json("-p", "harness", "--", "study", "--json")}
+    for rec in ours:
+        key = (str(rec["scenario"]), rec["controller"], rec["tuning"])
+        assert key in theirs, f"harness study has no run {key}"
+        h = theirs[key]
+        for f in COMPARED:
+            if isinstance(rec[f], int):
+                assert rec[f] == h[f], (key, f, rec[f], h[f])
+            else:
+                assert abs(rec[f] - h[f]) <= 1e-9, (key, f, rec[f], h[f])
+
+
+def test_first_row_is_the_initial_state_and_time_is_k_h(fmu_dir, tmp_path):
+    out = tmp_path / "run.csv"
+    p = script("cosim.py", "--scenario", "1", "--controller", "pid", "--stop-time", "1",
+               "--fmu-dir", str(fmu_dir), "--csv", str(out))
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 100
+    assert [float(r["t"]) for r in rows] == [k * 0.01 for k in range(100)]
+    first = rows[0]
+    starts = {v.name: v.start for v in fmpy.read_model_description(str(fmu_dir / "Quadcopter.fmu")).modelVariables}
+    for n in cosim.MEASUREMENT:
+        assert float(first[n]) == float(starts[f"{n}0"]), n
+    assert set(cosim.ROW_FIELDS) <= set(first)
+
+
+def test_scenario_2_applies_the_north_east_gust(fmu_dir):
+    r = cosim.run(2, "pid", stop_time=6.0, fmu_dir=fmu_dir)
+    w = np.column_stack([r.rows["wind_used_x"], r.rows["wind_used_y"], r.rows["wind_used_z"]])
+    speed = np.linalg.norm(w, axis=1)
+    assert np.max(speed) == pytest.approx(25 / 3.6, rel=1e-3)
+    k = int(np.argmax(speed))
+    assert w[k, 0] == pytest.approx(w[k, 1]) and w[k, 0] < 0 and abs(w[k, 2]) < 1e-12
+    assert np.all(speed[r.rows["t"] < 1.0 - 0.011] == 0.0)  # the gust starts at t0 = 1 s
+    s1 = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir)
+    assert np.all(s1.rows["wind_used_x"] == 0.0)
+
+
+def test_param_is_applied_and_bad_params_are_readable_errors(fmu_dir):
+    # A model mismatch reaches the controller and changes the run.
+    a = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir)
+    b = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"model_m": 0.55})
+    assert ("QuadController", "model_m", 0.55) in b.assignments
+    assert a.metrics["iae"] != b.metrics["iae"]
+    assert b.hover_thrust == pytest.approx(0.55 * 9.81)
+    # Enumeration by item name, applied to the plant only.
+    c = cosim.run(2, "pid", stop_time=0.5, fmu_dir=fmu_dir, params={"wind_model": "dryden", "wind_seed": "7"})
+    assert ("Quadcopter", "wind_model", 4) in c.assignments
+    assert ("Quadcopter", "wind_model", 3) not in c.assignments
+    for args, msg in ((["--param", "no_such_thing=1"], "unknown parameter"),
+                      (["--param", "wind_model=storm"], "wind_model"),
+                      (["--param", "x=1"], "not a parameter"),
+                      (["--param", "controller=pid"], "--controller"),
+                      (["--param", "m=-1"], "Quadcopter")):
+        p = script("cosim.py", "--scenario", "1", "--controller", "pid", "--stop-time", "0.1",
+                   "--fmu-dir", str(fmu_dir), *args)
+        assert p.returncode == 1, (args, p.stdout, p.stderr)
+        assert msg in p.stderr, (args, p.stderr)
+        assert "Traceback" not in p.stderr, p.stderr
+
+
+def broken_copy(src: Path, dst: Path) -> None:
+    """The FMU with its second variable renamed to the first one's name (a duplicate name)."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = data.decode("utf-8")
+                names = re.findall(r'<ScalarVariable\s[^>]*?name="([^"]+)"', text)
+                assert len(names) >= 2
+                first, second = names[0], names[1]
+                text = text.replace(f'name="{second}"', f'name="{first}"', 1)
+                data = text.encode("utf-8")
+            zout.writestr(item, data)
+
+
+def test_validate_exit_codes(fmu_dir, tmp_path):
+    fmus = [str(fmu_dir / "QuadController.fmu"), str(fmu_dir / "Quadcopter.fmu")]
+    p = script("validate.py", *fmus)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.stdout.count("no problems") == 2
+    bad = tmp_path / "Quadcopter.fmu"
+    broken_copy(fmu_dir / "Quadcopter.fmu", bad)
+    p = script("validate.py", fmus[0], str(bad))
+    assert p.returncode != 0
+    assert "is not unique" in p.stdout, p.stdout
+    assert f"{bad}: 1 problem" in p.stdout
+    assert "Traceback" not in p.stderr
+
+
+def test_compare_writes_every_figure(fmu_dir, tmp_path):
+    out = tmp_path / "figs"
+    p = script("compare.py", "--stop-time", "2", "--out", str(out), "--fmu-dir", str(fmu_dir))
+    assert p.returncode == 0, p.stderr
+    assert "0.0134" in p.stdout and "0.2688" in p.stdout and "61.0" in p.stdout
+    expected = []
+    for sc in cosim.SCENARIOS:
+        expected += [f"s{sc}_fig3_path.png", f"s{sc}_position_error.png"]
+        for c, tuning in compare.RUNS:
+            label = compare.run_label(c, tuning)
+            expected += [f"s{sc}_fig4_attitude_{label}.png", f"s{sc}_fig5_tau_prime_{label}.png"]
+    assert len(expected) == 24
+    for name in expected:
+        f = out / name
+        assert f.is_file(), name
+        data = f.read_bytes()
+        assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n", name
+    lines = (out / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 10
+
+
+VOLATILE = {"step_us_p50", "step_us_p99", "step_us_max", "wall_time", "pid", "extractions"}
+
+
+def test_sweep_on_a_local_cluster_equals_serial(fmu_dir):
+    nominal = sweep.nominal_model(fmu_dir)
+    conds = sweep.draw_conditions(8, seed=11)
+    specs = sweep.task_specs(conds, ["mpc"], "default", 2.0, fmu_dir, nominal)
+    distributed = sweep.run_dask(specs, workers=2, progress=False)
+    serial = sweep.run_serial(specs, progress=False)
+    assert len(distributed) == len(serial) == 8
+    assert {r["wind_model"] for r in serial} == {"gust", "dryden"}
+    for a, b in zip(distributed, serial):
+        assert a["error"] == "" and b["error"] == "", (a["error"], b["error"])
+        ka = {k: v for k, v in a.items() if k not in VOLATILE}
+        kb = {k: v for k, v in b.items() if k not in VOLATILE}
+        assert ka == kb
+    # Two worker processes, each extracting the two FMUs once and reusing them for every task.
+    pids = Counter(r["pid"] for r in distributed)
+    assert len(pids) <= 2 and sum(pids.values()) == 8
+    assert all(r["extractions"] == 2 for r in distributed)
+    # The draws matter: different conditions give different results.
+    assert len({r["iae"] for r in serial}) == 8
+
+
+def test_sweep_cli_writes_the_csv_and_summary(fmu_dir, tmp_path):
+    out = tmp_path / "sweep.csv"
+    p = script("sweep.py", "--serial", "--runs", "2", "--controllers", "pid,lqr", "--stop-time", "1",
+               "--seed", "3", "--out", str(out), "--fmu-dir", str(fmu_dir))
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["run"], r["controller"]) for r in rows] == [("0", "pid"), ("0", "lqr"), ("1", "pid"), ("1", "lqr")]
+    for r in rows:
+        assert r["error"] == ""
+        assert math.isfinite(float(r["iae"]))
+    assert "IAE mean" in p.stdout and "pid" in p.stdout and "lqr" in p.stdout
+
