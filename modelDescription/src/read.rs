@@ -162,16 +162,16 @@ struct RawSimpleType {
     name: Attr,
     #[serde(rename = "@description")]
     description: Attr,
-    #[serde(rename = "Real")]
-    real: Option<RawReal>,
-    #[serde(rename = "Integer")]
-    integer: Option<RawInteger>,
-    #[serde(rename = "Boolean")]
-    boolean: Option<RawStartOnly>,
-    #[serde(rename = "String")]
-    string: Option<RawStartOnly>,
-    #[serde(rename = "Enumeration")]
-    enumeration: Option<RawEnumeration>,
+    #[serde(rename = "Real", default)]
+    real: Vec<RawReal>,
+    #[serde(rename = "Integer", default)]
+    integer: Vec<RawInteger>,
+    #[serde(rename = "Boolean", default)]
+    boolean: Vec<RawStartOnly>,
+    #[serde(rename = "String", default)]
+    string: Vec<RawStartOnly>,
+    #[serde(rename = "Enumeration", default)]
+    enumeration: Vec<RawEnumeration>,
 }
 
 /// The Real element of a SimpleType or a ScalarVariable (the variable-only attributes stay `None`
@@ -301,16 +301,16 @@ struct RawScalarVariable {
     initial: Attr,
     #[serde(rename = "@canHandleMultipleSetPerTimeInstant")]
     can_handle_multiple_set_per_time_instant: Attr,
-    #[serde(rename = "Real")]
-    real: Option<RawReal>,
-    #[serde(rename = "Integer")]
-    integer: Option<RawInteger>,
-    #[serde(rename = "Boolean")]
-    boolean: Option<RawStartOnly>,
-    #[serde(rename = "String")]
-    string: Option<RawStartOnly>,
-    #[serde(rename = "Enumeration")]
-    enumeration: Option<RawEnumeration>,
+    #[serde(rename = "Real", default)]
+    real: Vec<RawReal>,
+    #[serde(rename = "Integer", default)]
+    integer: Vec<RawInteger>,
+    #[serde(rename = "Boolean", default)]
+    boolean: Vec<RawStartOnly>,
+    #[serde(rename = "String", default)]
+    string: Vec<RawStartOnly>,
+    #[serde(rename = "Enumeration", default)]
+    enumeration: Vec<RawEnumeration>,
 }
 
 #[derive(Deserialize)]
@@ -767,29 +767,21 @@ fn convert_unit(i: usize, u: RawUnit) -> Result<Unit, Error> {
     })
 }
 
-fn convert_simple_type(i: usize, t: RawSimpleType) -> Result<SimpleType, Error> {
+fn convert_simple_type(i: usize, mut t: RawSimpleType) -> Result<SimpleType, Error> {
     let name = required(
         t.name,
         &format!("TypeDefinitions/SimpleType #{}", i + 1),
         "name",
     )?;
     let el = format!("SimpleType '{name}'");
-    let present = [
-        t.real.is_some(),
-        t.integer.is_some(),
-        t.boolean.is_some(),
-        t.string.is_some(),
-        t.enumeration.is_some(),
-    ]
-    .iter()
-    .filter(|p| **p)
-    .count();
+    let present =
+        t.real.len() + t.integer.len() + t.boolean.len() + t.string.len() + t.enumeration.len();
     if present > 1 {
         return Err(Error::Xml(format!(
             "{el}: more than one type element (Real, Integer, Boolean, String, Enumeration)"
         )));
     }
-    let kind = if let Some(r) = t.real {
+    let kind = if let Some(r) = t.real.pop() {
         let el = format!("{el} Real");
         SimpleTypeKind::Real {
             quantity: r.quantity,
@@ -801,18 +793,18 @@ fn convert_simple_type(i: usize, t: RawSimpleType) -> Result<SimpleType, Error> 
             nominal: opt_f64(&r.nominal, &el, "nominal")?,
             unbounded: bool_or(&r.unbounded, &el, "unbounded", false)?,
         }
-    } else if let Some(n) = t.integer {
+    } else if let Some(n) = t.integer.pop() {
         let el = format!("{el} Integer");
         SimpleTypeKind::Integer {
             quantity: n.quantity,
             min: opt_i32(&n.min, &el, "min")?,
             max: opt_i32(&n.max, &el, "max")?,
         }
-    } else if t.boolean.is_some() {
+    } else if !t.boolean.is_empty() {
         SimpleTypeKind::Boolean
-    } else if t.string.is_some() {
+    } else if !t.string.is_empty() {
         SimpleTypeKind::String
-    } else if let Some(e) = t.enumeration {
+    } else if let Some(e) = t.enumeration.pop() {
         let eel = format!("{el} Enumeration");
         let items = e
             .items
@@ -847,7 +839,7 @@ fn convert_simple_type(i: usize, t: RawSimpleType) -> Result<SimpleType, Error> 
     })
 }
 
-fn convert_variable(i: usize, v: RawScalarVariable) -> Result<ScalarVariable, Error> {
+fn convert_variable(i: usize, mut v: RawScalarVariable) -> Result<ScalarVariable, Error> {
     let name = required(v.name, &format!("ScalarVariable #{}", i + 1), "name")?;
     let el = format!("ScalarVariable '{name}'");
     let value_reference = opt_u32(&v.value_reference, &el, "valueReference")?
@@ -880,22 +872,14 @@ fn convert_variable(i: usize, v: RawScalarVariable) -> Result<ScalarVariable, Er
         "canHandleMultipleSetPerTimeInstant",
     )?;
 
-    let present = [
-        v.real.is_some(),
-        v.integer.is_some(),
-        v.boolean.is_some(),
-        v.string.is_some(),
-        v.enumeration.is_some(),
-    ]
-    .iter()
-    .filter(|p| **p)
-    .count();
+    let present =
+        v.real.len() + v.integer.len() + v.boolean.len() + v.string.len() + v.enumeration.len();
     if present > 1 {
         return Err(Error::Xml(format!(
             "{el}: more than one type element (Real, Integer, Boolean, String, Enumeration)"
         )));
     }
-    let kind = if let Some(r) = v.real {
+    let kind = if let Some(r) = v.real.pop() {
         let el = format!("{el} Real");
         VariableKind::Real(RealAttrs {
             declared_type: r.declared_type,
@@ -911,7 +895,7 @@ fn convert_variable(i: usize, v: RawScalarVariable) -> Result<ScalarVariable, Er
             derivative: opt_u32(&r.derivative, &el, "derivative")?,
             reinit: bool_or(&r.reinit, &el, "reinit", false)?,
         })
-    } else if let Some(n) = v.integer {
+    } else if let Some(n) = v.integer.pop() {
         let el = format!("{el} Integer");
         VariableKind::Integer(IntegerAttrs {
             declared_type: n.declared_type,
@@ -920,13 +904,13 @@ fn convert_variable(i: usize, v: RawScalarVariable) -> Result<ScalarVariable, Er
             max: opt_i32(&n.max, &el, "max")?,
             start: opt_i32(&n.start, &el, "start")?,
         })
-    } else if let Some(b) = v.boolean {
+    } else if let Some(b) = v.boolean.pop() {
         VariableKind::Boolean {
             start: opt_bool(&b.start, &format!("{el} Boolean"), "start")?,
         }
-    } else if let Some(s) = v.string {
+    } else if let Some(s) = v.string.pop() {
         VariableKind::String { start: s.start }
-    } else if let Some(e) = v.enumeration {
+    } else if let Some(e) = v.enumeration.pop() {
         let el = format!("{el} Enumeration");
         VariableKind::Enumeration(EnumAttrs {
             declared_type: required(e.declared_type, &el, "declaredType")?,

@@ -485,6 +485,10 @@ fn invalid_values_are_reported_with_element_attribute_and_value() {
             r#"<ScalarVariable name="x" valueReference="1"><Real/><Integer/></ScalarVariable>"#,
             "modelDescription XML: ScalarVariable 'x': more than one type element (Real, Integer, Boolean, String, Enumeration)",
         ),
+        (
+            r#"<ScalarVariable name="x" valueReference="1"><Real/><Real start="1"/></ScalarVariable>"#,
+            "modelDescription XML: ScalarVariable 'x': more than one type element (Real, Integer, Boolean, String, Enumeration)",
+        ),
     ];
     for (var, expected) in cases {
         assert_eq!(err(&minimal_with_variable(var)), expected);

@@ -87,6 +87,7 @@
     <ScalarVariable name="time" valueReference="0" causality="independent" variability="continuous" description="Simulation time">
       <Real unit="s"/>
     </ScalarVariable>
+    <VendorSeparator kind="between variables"/>
     <!-- index 2 -->
     <ScalarVariable name="h" valueReference="1" causality="output" variability="continuous" initial="exact" description="Position of the ball" xyz="1">
       <Real start="1" declaredType="Position" displayUnit="cm"/>
