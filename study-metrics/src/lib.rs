@@ -115,7 +115,8 @@ impl Checker<'_> {
             let slot = match self.per_bound.iter_mut().find(|(n, _)| n == name) {
                 Some(s) => s,
                 None => {
-                    self.per_bound.push((name.to_string(), BoundCheck::default()));
+                    self.per_bound
+                        .push((name.to_string(), BoundCheck::default()));
                     self.per_bound.last_mut().expect("just pushed")
                 }
             };
@@ -128,8 +129,23 @@ impl Checker<'_> {
 }
 
 const CHECK_NAMES: [&str; 17] = [
-    "T", "dT", "phi*", "theta*", "dphi*", "dtheta*", "phi", "theta", "dphi", "dtheta", "dpsi",
-    "tau'_phi", "tau'_theta", "tau'_psi", "dtau'_phi", "dtau'_theta", "dtau'_psi",
+    "T",
+    "dT",
+    "phi*",
+    "theta*",
+    "dphi*",
+    "dtheta*",
+    "phi",
+    "theta",
+    "dphi",
+    "dtheta",
+    "dpsi",
+    "tau'_phi",
+    "tau'_theta",
+    "tau'_psi",
+    "dtau'_phi",
+    "dtau'_theta",
+    "dtau'_psi",
 ];
 
 /// Counts the samples that break any of `b` (see the crate docs for the four groups).
@@ -154,22 +170,22 @@ pub fn violations(samples: &[Sample], b: &Bounds, hover_thrust: f64) -> Violatio
         for v in star {
             c.check(v, -b.angle_att, b.angle_att);
         }
-        for i in 0..2 {
-            c.check(star[i] - prev_star[i], -b.dangle_att, b.dangle_att);
+        for (v, p) in star.iter().zip(&prev_star) {
+            c.check(v - p, -b.dangle_att, b.dangle_att);
         }
         for v in &s.eta[..2] {
             c.check(*v, -b.angle_tq, b.angle_tq);
         }
-        for i in 0..2 {
-            c.check(s.eta[i] - prev_eta[i], -b.dangle_tq, b.dangle_tq);
+        for (v, p) in s.eta[..2].iter().zip(&prev_eta[..2]) {
+            c.check(v - p, -b.dangle_tq, b.dangle_tq);
         }
         c.check(wrap_angle(s.eta[2] - prev_eta[2]), -b.dpsi, b.dpsi);
         if let Some(tp) = s.tau_prime {
             for v in tp {
                 c.check(v, -b.taup, b.taup);
             }
-            for i in 0..3 {
-                c.check(tp[i] - prev_taup[i], -b.dtaup, b.dtaup);
+            for (v, p) in tp.iter().zip(&prev_taup) {
+                c.check(v - p, -b.dtaup, b.dtaup);
             }
             prev_taup = tp;
         }
