@@ -3,9 +3,11 @@
 //! translation dynamics (§5), a CTC-MPC torque layer (§6), an offset-free variant with a
 //! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
 
+pub mod baselines;
 pub mod controller;
 pub mod ctc;
 pub mod reference;
+pub mod riccati;
 pub mod tuning;
 
 pub use controller::{
@@ -13,3 +15,4 @@ pub use controller::{
 };
 pub use reference::{RefSample, Reference, ReferenceConfig, ReferenceError};
 pub use tuning::{AttitudeTuning, TorqueTuning, Tuning, TuningKind};
+pub use baselines::{Lqr, Pid, PidGains};

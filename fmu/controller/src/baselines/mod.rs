@@ -1,0 +1,624 @@
+//! Baselines of SPEC §8: a cascaded PID and an LQR, on the same plant, reference and actuator
+//! limits as the two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
+//!
+//! Both have the MPC's two-stage structure:
+//!
+//! 1. **Outer (position) stage** → `(T, phi_d, theta_d)`, saturated to the *attitude layer's*
+//!    bounds of the tuning: `T in [t_min, t_max]`, `|T(k) - T(k-1)| <= dt_max`,
+//!    `|phi_d|, |theta_d| <= angle_max`, per-step change `<= dangle_max`.
+//!    The rate bounds are taken against the previous *applied* (saturated) value, starting from
+//!    hover `(m g, 0, 0)` (SPEC §7).
+//! 2. **Inner (attitude) stage** → `tau'` with `eta_d = [phi_d, theta_d, psi_ref]` and the flat
+//!    `eta_dot_ref`, `eta_ddot_ref` (SPEC §6: flat `eta_dot_ref`), saturated to the *torque
+//!    layer's* hard input bounds `|tau'| <= taup_max`, per-step change `<= dtaup_max` (from
+//!    `tau' = 0`), then `tau = M(eta) tau' + V(eta, eta_dot)` (CTC, eq. 11).
+//!
+//! The per-step clamp is `clamp(clamp(v, prev - d, prev + d), lo, hi)`: since `prev` is always
+//! inside `[lo, hi]` (it was produced by the same clamp, or is hover), the result satisfies both
+//! the magnitude and the rate bound exactly, so the baselines never break an enforced *input*
+//! bound. The measured-angle bounds of the torque layer (soft in the MPC) are not enforced by
+//! either baseline; they are only counted.
+//!
+//! # PID gains ([`pid::PidGains::DEFAULT`])
+//!
+//! Pole placement on the linear loops the CTC and the flat map produce (`eta_ddot = tau'`,
+//! `xi_ddot = a_d` once the drag is cancelled), with bandwidth separation between the loops:
+//!
+//! | loop | law | gains | closed-loop poles |
+//! |---|---|---|---|
+//! | attitude (phi, theta, psi) | PD through the CTC, flat `eta_ddot_ref` fed forward | `Kp = 64 s^-2`, `Kd = 12.8 s^-1` | `omega_a = 8 rad/s`, `zeta = 0.8` |
+//! | position (x, y, z) | PID, flat `acc_ref` fed forward | `Kp = 7.6 s^-2`, `Kd = 4.6 s^-1`, `Ki = 4.0 s^-3` | `omega = 2 rad/s`, `zeta = 0.9`, integrator pole `-1 rad/s` |
+//!
+//! Why these numbers:
+//! - **Separation.** The attitude loop is 4x faster than the position loop (`omega_a = 4 omega`,
+//!   a compile-time check in [`pid`]), so the position loop sees the attitude as nearly
+//!   instantaneous. Measured (study, default tuning): at `omega = 3`, `omega_a = 4` (ratio 1.3)
+//!   scenario 1 degrades tenfold (IAE 0.23, max error 0.20 m) and scenario 2 nearly reaches the
+//!   0.5 m limit; at ratio 4 or more the attitude bandwidth hardly matters (`omega_a` = 6, 8, 10
+//!   change the IAE by about 1 %).
+//! - **Damping** 0.9 (position) and 0.8 (attitude): no overshoot worth the name in the linear
+//!   loop, and margin for the lag the saturations add.
+//! - **Position bandwidth.** The gust's drag (about 0.34 m/s^2 per horizontal axis at its peak,
+//!   unknown to the feed-forward) is rejected in proportion to `Kp` and `Ki`: scenario 2 IAE
+//!   0.98 at `omega = 1`, 0.50 at 1.5, 0.20 at 2 (integrator pole at `omega/2`). Going faster
+//!   needs a faster attitude loop, and that loop is already clipped: the torque-layer bound
+//!   `|tau'| <= 17 deg/s^2` is reached by `Kp` alone at an angle error of 0.27 degree, and the
+//!   flat `eta_ddot_ref` itself uses most of it (SPEC §9b). So `omega = 2` with
+//!   `omega_a = 8` is the fastest pair that keeps the 4x separation meaningful.
+//! - **Integrator.** Its pole at `-omega/2` removes the slowly varying part of the gust drag;
+//!   scenario 2 IAE 0.28 with it at `-omega/4`, 0.20 at `-omega/2`.
+//!
+//! Anti-windup: conditional integration (an axis's integrator is frozen while the command it
+//! drives is clipped, by magnitude or rate: the tilt for x and y, the thrust for z) plus a clamp
+//! of the integral action to `|Ki I| <= 1 m/s^2` (three times the gust's drag acceleration).
+//!
+//! # LQR gains
+//!
+//! Computed in [`lqr::Lqr::new`] from the DARE ([`crate::riccati`]) on the MPC layers' own
+//! linear models and weights; see [`lqr`] for the models and the resulting gains.
+//!
+//! # Safety
+//!
+//! `step` allocates nothing (fixed-size arrays, the reference is sampled allocation-free).
+//! A non-finite intermediate value never reaches the output: the outer stage falls back to
+//! hover thrust and held angles, the inner stage to `tau' = 0` (each still rate limited), and a
+//! non-finite CTC torque to zero torque. Integrators are only updated with finite values.
+
+pub mod lqr;
+pub mod pid;
+
+pub use lqr::Lqr;
+pub use pid::{Pid, PidGains};
+
+use crate::controller::{ControllerError, Diagnostics, LayerStats};
+use crate::ctc::ctc_torque;
+use crate::tuning::Tuning;
+use quad_plant::{QuadParams, Wrench};
+
+/// The enforced output bounds (the tuning's attitude-layer input bounds and torque-layer hard
+/// input bounds), in SI units and radians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct OutputLimits {
+    pub t_min: f64,
+    pub t_max: f64,
+    pub dt_max: f64,
+    pub angle_max: f64,
+    pub dangle_max: f64,
+    pub taup_max: f64,
+    pub dtaup_max: f64,
+}
+
+impl OutputLimits {
+    pub(crate) fn from_tuning(t: &Tuning) -> Self {
+        Self {
+            t_min: t.attitude.t_min,
+            t_max: t.attitude.t_max,
+            dt_max: t.attitude.dt_max,
+            angle_max: t.attitude.angle_max,
+            dangle_max: t.attitude.dangle_max,
+            taup_max: t.torque.taup_max,
+            dtaup_max: t.torque.dtaup_max,
+        }
+    }
+}
+
+/// Checks the configuration both baselines need, naming the thing at fault.
+pub(crate) fn validate(
+    tuning: &Tuning,
+    model: &QuadParams,
+) -> Result<OutputLimits, ControllerError> {
+    tuning.validate().map_err(ControllerError::Config)?;
+    model.validate()?;
+    let lim = OutputLimits::from_tuning(tuning);
+    let hover = model.hover_thrust();
+    if !(lim.t_min <= hover && hover <= lim.t_max) {
+        return Err(ControllerError::Config(format!(
+            "hover thrust m g = {hover} N is outside the thrust bounds [{}, {}] N: the baselines start from hover",
+            lim.t_min, lim.t_max
+        )));
+    }
+    Ok(lim)
+}
+
+/// `v` moved at most `d` from `prev`, then into `[lo, hi]`. Returns the value and whether it
+/// was clipped.
+#[inline]
+pub(crate) fn rate_clamp(v: f64, prev: f64, d: f64, lo: f64, hi: f64) -> (f64, bool) {
+    let out = v.clamp(prev - d, prev + d).clamp(lo, hi);
+    (out, out != v)
+}
+
+/// Wraps an angle difference into `[-pi, pi]`.
+#[inline]
+pub(crate) fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    a - two_pi * (a / two_pi).round()
+}
+
+/// The previous saturated outputs: what the rate bounds are taken against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Held {
+    pub thrust: f64,
+    /// `[phi_d, theta_d]` (rad).
+    pub angles: [f64; 2],
+    /// `tau'` (rad/s^2).
+    pub taup: [f64; 3],
+}
+
+/// Number of `f64` of [`Held`] in a saved state.
+pub(crate) const HELD_LEN: usize = 6;
+
+impl Held {
+    /// Rest/hover (SPEC §7): `T = m g`, angles and `tau'` zero.
+    pub(crate) fn hover(model: &QuadParams) -> Self {
+        Self {
+            thrust: model.hover_thrust(),
+            angles: [0.0; 2],
+            taup: [0.0; 3],
+        }
+    }
+
+    pub(crate) fn write(&self, out: &mut Vec<f64>) {
+        out.push(self.thrust);
+        out.extend_from_slice(&self.angles);
+        out.extend_from_slice(&self.taup);
+    }
+
+    /// Reads what [`Held::write`] wrote, refusing values the clamps could not have produced
+    /// (the clamp relies on the previous value lying inside the bounds).
+    pub(crate) fn read(s: &[f64], lim: &OutputLimits) -> Result<Self, ControllerError> {
+        if s.len() != HELD_LEN {
+            return Err(ControllerError::State(format!(
+                "held outputs need {HELD_LEN} values, got {}",
+                s.len()
+            )));
+        }
+        let h = Self {
+            thrust: s[0],
+            angles: [s[1], s[2]],
+            taup: [s[3], s[4], s[5]],
+        };
+        if !(lim.t_min <= h.thrust && h.thrust <= lim.t_max) {
+            return Err(ControllerError::State(format!(
+                "previous thrust {} N is outside [{}, {}] N",
+                h.thrust, lim.t_min, lim.t_max
+            )));
+        }
+        for (i, a) in h.angles.iter().enumerate() {
+            if a.is_nan() || a.abs() > lim.angle_max {
+                return Err(ControllerError::State(format!(
+                    "previous angle command {} = {a} rad is outside +-{} rad",
+                    ["phi_d", "theta_d"][i],
+                    lim.angle_max
+                )));
+            }
+        }
+        for (i, v) in h.taup.iter().enumerate() {
+            if v.is_nan() || v.abs() > lim.taup_max {
+                return Err(ControllerError::State(format!(
+                    "previous tau'[{i}] = {v} rad/s^2 is outside +-{} rad/s^2",
+                    lim.taup_max
+                )));
+            }
+        }
+        Ok(h)
+    }
+}
+
+/// Which outer outputs the saturation changed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Clipped {
+    pub thrust: bool,
+    pub angles: [bool; 2],
+}
+
+/// Saturates the outer stage's raw `(T, phi_d, theta_d)` and stores it in `held`. A non-finite
+/// raw value is replaced by hover thrust / the held angle first.
+pub(crate) fn saturate_outer(
+    raw_t: f64,
+    raw_angles: [f64; 2],
+    held: &mut Held,
+    lim: &OutputLimits,
+    hover: f64,
+) -> Clipped {
+    let raw_t = if raw_t.is_finite() { raw_t } else { hover };
+    let (t, ct) = rate_clamp(raw_t, held.thrust, lim.dt_max, lim.t_min, lim.t_max);
+    let mut clipped = Clipped {
+        thrust: ct,
+        angles: [false; 2],
+    };
+    for (i, &raw) in raw_angles.iter().enumerate() {
+        let raw = if raw.is_finite() { raw } else { held.angles[i] };
+        let (a, c) = rate_clamp(
+            raw,
+            held.angles[i],
+            lim.dangle_max,
+            -lim.angle_max,
+            lim.angle_max,
+        );
+        held.angles[i] = a;
+        clipped.angles[i] = c;
+    }
+    held.thrust = t;
+    clipped
+}
+
+/// Saturates the inner stage's raw `tau'` (non-finite → 0), stores it in `held`, and returns
+/// the CTC torque (zero if the CTC itself is non-finite, e.g. on a non-finite measurement).
+pub(crate) fn saturate_inner_and_ctc(
+    raw: [f64; 3],
+    eta: [f64; 3],
+    eta_dot: [f64; 3],
+    held: &mut Held,
+    lim: &OutputLimits,
+    model: &QuadParams,
+) -> [f64; 3] {
+    for (i, r) in raw.iter().enumerate() {
+        let r = if r.is_finite() { *r } else { 0.0 };
+        held.taup[i] = rate_clamp(r, held.taup[i], lim.dtaup_max, -lim.taup_max, lim.taup_max).0;
+    }
+    let tau = ctc_torque(model, eta, eta_dot, held.taup);
+    if tau.iter().all(|v| v.is_finite()) {
+        tau
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// The command and diagnostics of a step from the held (saturated) outputs.
+pub(crate) fn output(held: &Held, tau: [f64; 3], step_time: f64) -> (Wrench, Diagnostics) {
+    let na = LayerStats::default();
+    (
+        Wrench {
+            thrust: held.thrust,
+            tau,
+        },
+        Diagnostics {
+            phi_star: held.angles[0],
+            theta_star: held.angles[1],
+            tau_prime: held.taup,
+            attitude: na,
+            torque: na,
+            d_hat: [0.0; 3],
+            step_time,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rate_clamp_respects_both_bounds() {
+        // Rate first, then magnitude; prev inside the bounds keeps both satisfied.
+        assert_eq!(rate_clamp(10.0, 0.0, 0.5, -1.0, 1.0), (0.5, true));
+        assert_eq!(rate_clamp(10.0, 0.8, 0.5, -1.0, 1.0), (1.0, true));
+        assert_eq!(rate_clamp(0.1, 0.0, 0.5, -1.0, 1.0), (0.1, false));
+        assert_eq!(rate_clamp(-3.0, -0.9, 0.5, -1.0, 1.0), (-1.0, true));
+    }
+
+    #[test]
+    fn wrap_angle_is_in_range() {
+        assert!(
+            (wrap_angle(2.5 * std::f64::consts::PI) - 0.5 * std::f64::consts::PI).abs() < 1e-12
+        );
+        assert!(
+            (wrap_angle(3.0 * std::f64::consts::PI).abs() - std::f64::consts::PI).abs() < 1e-12
+        );
+        assert!((wrap_angle(-0.1) + 0.1).abs() < 1e-15);
+        assert!((wrap_angle(2.0 * std::f64::consts::PI + 0.2) - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_raw_outputs_fall_back_to_hover_and_zero() {
+        let model = QuadParams::default();
+        let lim = OutputLimits::from_tuning(&Tuning::default_tuning());
+        let mut held = Held::hover(&model);
+        held.thrust = 5.0;
+        held.angles = [0.01, -0.02];
+        held.taup = [0.1, 0.0, -0.1];
+        saturate_outer(
+            f64::NAN,
+            [f64::INFINITY, f64::NAN],
+            &mut held,
+            &lim,
+            model.hover_thrust(),
+        );
+        assert_eq!(held.thrust, 5.0 - lim.dt_max);
+        assert_eq!(held.angles, [0.01, -0.02]);
+        let tau = saturate_inner_and_ctc(
+            [f64::NAN; 3],
+            [f64::NAN; 3],
+            [0.0; 3],
+            &mut held,
+            &lim,
+            &model,
+        );
+        assert_eq!(tau, [0.0; 3]);
+        assert_eq!(
+            held.taup,
+            [
+                (0.1 - lim.dtaup_max).max(0.0),
+                0.0,
+                (-0.1 + lim.dtaup_max).min(0.0)
+            ]
+        );
+    }
+
+    #[test]
+    fn held_state_rejects_out_of_bound_values() {
+        let model = QuadParams::default();
+        let lim = OutputLimits::from_tuning(&Tuning::default_tuning());
+        let mut v = Vec::new();
+        Held::hover(&model).write(&mut v);
+        assert_eq!(Held::read(&v, &lim).unwrap(), Held::hover(&model));
+        let mut bad = v.clone();
+        bad[0] = 100.0;
+        assert!(Held::read(&bad, &lim).is_err());
+        let mut bad = v.clone();
+        bad[2] = f64::NAN;
+        assert!(Held::read(&bad, &lim).is_err());
+        assert!(Held::read(&v[..5], &lim).is_err());
+    }
+}
+
+/// Closed-loop helpers shared by the PID and LQR unit tests.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use crate::controller::{Controller, Diagnostics};
+    use crate::reference::{Reference, ReferenceConfig};
+    use crate::tuning::Tuning;
+    use quad_plant::{Plant, QuadParams, State, WindModel, Wrench};
+    use std::sync::Arc;
+
+    /// The SPEC §4 reference without derivative limits (the unit tests do not depend on the
+    /// bound-aware spline design).
+    pub fn reference(tuning: &Tuning, model: &QuadParams) -> Arc<Reference> {
+        let cfg = ReferenceConfig {
+            n_ctrl: tuning.n_ctrl,
+            ..ReferenceConfig::default()
+        };
+        Arc::new(Reference::new(&cfg, model).expect("SPEC §4 reference"))
+    }
+
+    /// A plant at rest at the reference start, displaced by `offset` (m).
+    pub fn plant(
+        model: &QuadParams,
+        reference: &Reference,
+        offset: [f64; 3],
+        wind: WindModel,
+    ) -> Plant {
+        let r0 = reference.sample(0.0);
+        let init = State {
+            pos: std::array::from_fn(|i| r0.pos[i] + offset[i]),
+            ..State::default()
+        };
+        Plant::new(*model, init, wind, 1e-3).expect("plant")
+    }
+
+    /// `n` closed-loop steps from step index `k0`, returning every command and diagnostic.
+    pub fn run(
+        ctrl: &mut dyn Controller,
+        plant: &mut Plant,
+        k0: usize,
+        n: usize,
+        dt: f64,
+    ) -> Vec<(Wrench, Diagnostics)> {
+        (k0..k0 + n)
+            .map(|k| {
+                let y = *plant.state();
+                let out = ctrl.step(k as f64 * dt, &y);
+                plant.step(&out.0, [0.0; 3], dt).expect("plant step");
+                out
+            })
+            .collect()
+    }
+
+    /// Bit pattern of everything a step returns except its wall time.
+    pub fn bits(o: &(Wrench, Diagnostics)) -> Vec<u64> {
+        let (w, d) = o;
+        [
+            w.thrust,
+            w.tau[0],
+            w.tau[1],
+            w.tau[2],
+            d.phi_star,
+            d.theta_star,
+        ]
+        .iter()
+        .chain(&d.tau_prime)
+        .map(|v| v.to_bits())
+        .collect()
+    }
+
+    /// Checks every enforced output bound of the baselines on a run started from hover and
+    /// returns how many steps had a clipped output (so a test can require that the bounds were
+    /// actually reached).
+    pub fn assert_within_bounds(
+        out: &[(Wrench, Diagnostics)],
+        tuning: &Tuning,
+        model: &QuadParams,
+    ) -> usize {
+        let a = &tuning.attitude;
+        let q = &tuning.torque;
+        // Rounding of `prev + d` may exceed `d` by an ulp of the value.
+        let tol = 1e-12;
+        let mut prev_t = model.hover_thrust();
+        let mut prev_ang = [0.0; 2];
+        let mut prev_tp = [0.0; 3];
+        let mut at_bound = 0;
+        for (k, (w, d)) in out.iter().enumerate() {
+            assert!(
+                w.thrust.is_finite() && w.tau.iter().all(|v| v.is_finite()),
+                "step {k}: non-finite"
+            );
+            assert!(
+                a.t_min <= w.thrust && w.thrust <= a.t_max,
+                "step {k}: T = {}",
+                w.thrust
+            );
+            assert!(
+                (w.thrust - prev_t).abs() <= a.dt_max + tol,
+                "step {k}: dT = {}",
+                w.thrust - prev_t
+            );
+            let mut hit = (a.t_min == w.thrust || w.thrust == a.t_max)
+                || (w.thrust - prev_t).abs() >= a.dt_max - tol;
+            for (i, v) in [d.phi_star, d.theta_star].into_iter().enumerate() {
+                assert!(v.abs() <= a.angle_max, "step {k}: angle {i} = {v}");
+                assert!(
+                    (v - prev_ang[i]).abs() <= a.dangle_max + tol,
+                    "step {k}: angle {i} rate"
+                );
+                hit |= v.abs() == a.angle_max || (v - prev_ang[i]).abs() >= a.dangle_max - tol;
+                prev_ang[i] = v;
+            }
+            for (i, &v) in d.tau_prime.iter().enumerate() {
+                assert!(v.abs() <= q.taup_max, "step {k}: tau'[{i}] = {v}");
+                assert!(
+                    (v - prev_tp[i]).abs() <= q.dtaup_max + tol,
+                    "step {k}: tau'[{i}] rate"
+                );
+                hit |= v.abs() == q.taup_max || (v - prev_tp[i]).abs() >= q.dtaup_max - tol;
+                prev_tp[i] = v;
+            }
+            prev_t = w.thrust;
+            at_bound += usize::from(hit);
+        }
+        at_bound
+    }
+
+    pub type Make = fn(&Tuning, &QuadParams, Arc<Reference>) -> Box<dyn Controller>;
+
+    /// A 1 m / -1 m / -0.5 m step in the position: every output saturates for a while, and
+    /// every bound still holds at every step.
+    pub fn step_input_respects_saturation(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let mut c = make(&tuning, &model, r.clone());
+        let mut p = plant(&model, &r, [1.0, -1.0, -0.5], WindModel::None);
+        let out = run(c.as_mut(), &mut p, 0, 600, tuning.dt);
+        let at_bound = assert_within_bounds(&out, &tuning, &model);
+        assert!(
+            at_bound >= 100,
+            "only {at_bound} steps reached a bound: the step did not saturate"
+        );
+        // The first steps move every saturated output at exactly its rate bound.
+        let (w, d) = &out[0];
+        assert_eq!(w.thrust, model.hover_thrust() + tuning.attitude.dt_max);
+        assert_eq!(d.theta_star.abs(), tuning.attitude.dangle_max);
+        assert_eq!(d.phi_star.abs(), tuning.attitude.dangle_max);
+    }
+
+    /// Save at step 150, continue 150 steps; a fresh controller loading the saved state (and
+    /// the plant its own) continues bitwise identically.
+    pub fn save_load_is_bitwise(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let mut c = make(&tuning, &model, r.clone());
+        let mut p = plant(&model, &r, [0.2, -0.1, 0.1], WindModel::paper_gust());
+        run(c.as_mut(), &mut p, 0, 150, tuning.dt);
+        let saved = c.save_state();
+        let saved_plant = p.save_state();
+        let a = run(c.as_mut(), &mut p, 150, 150, tuning.dt);
+        let end_a = c.save_state();
+
+        let mut c2 = make(&tuning, &model, r.clone());
+        c2.load_state(&saved).expect("load");
+        assert_eq!(
+            c2.save_state()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>(),
+            saved.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        let mut p2 = plant(&model, &r, [0.0; 3], WindModel::paper_gust());
+        p2.load_state(&saved_plant).expect("plant load");
+        let b = run(c2.as_mut(), &mut p2, 150, 150, tuning.dt);
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(bits(x), bits(y), "step {}", 150 + k);
+        }
+        assert_eq!(
+            end_a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            c2.save_state()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        );
+    }
+
+    /// After `reset` the controller behaves exactly like a freshly built one.
+    pub fn reset_restores_construction(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let mut c = make(&tuning, &model, r.clone());
+        let fresh_state = c.save_state();
+        let mut p = plant(&model, &r, [0.3, 0.3, -0.2], WindModel::None);
+        run(c.as_mut(), &mut p, 0, 100, tuning.dt);
+        assert_ne!(c.save_state(), fresh_state);
+        c.reset();
+        assert_eq!(c.save_state(), fresh_state);
+        let mut fresh = make(&tuning, &model, r.clone());
+        let mut p1 = plant(&model, &r, [0.1, 0.0, 0.0], WindModel::None);
+        let mut p2 = plant(&model, &r, [0.1, 0.0, 0.0], WindModel::None);
+        let a = run(c.as_mut(), &mut p1, 0, 50, tuning.dt);
+        let b = run(fresh.as_mut(), &mut p2, 0, 50, tuning.dt);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(bits(x), bits(y));
+        }
+    }
+
+    /// A non-finite measurement yields finite, in-bound outputs and leaves the internal state
+    /// finite, so the next good measurement is handled normally.
+    pub fn non_finite_measurement_is_contained(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let mut c = make(&tuning, &model, r.clone());
+        let mut p = plant(&model, &r, [0.2, 0.0, 0.0], WindModel::None);
+        let mut out = run(c.as_mut(), &mut p, 0, 20, tuning.dt);
+        let bad = State {
+            pos: [f64::NAN, 0.0, 5.0],
+            vel: [0.0, f64::INFINITY, 0.0],
+            eta: [0.0, f64::NAN, 0.0],
+            omega: [f64::NAN; 3],
+        };
+        for k in 20..25 {
+            out.push(c.step(k as f64 * tuning.dt, &bad));
+        }
+        assert!(c.save_state().iter().all(|v| v.is_finite()));
+        out.extend(run(c.as_mut(), &mut p, 25, 20, tuning.dt));
+        assert_within_bounds(&out, &tuning, &model);
+        // Thrust heads back to hover, tau' to zero, torques are zero while the attitude is unknown.
+        for (w, _) in &out[20..25] {
+            assert_eq!(w.tau, [0.0; 3]);
+        }
+    }
+
+    /// A saved state of the wrong length, with a non-finite value or outside the bounds is refused
+    /// and leaves the controller unchanged.
+    pub fn load_state_rejects_bad_input(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let mut c = make(&tuning, &model, r);
+        let good = c.save_state();
+        assert!(c.load_state(&good[..good.len() - 1]).is_err());
+        let mut long = good.clone();
+        long.push(0.0);
+        assert!(c.load_state(&long).is_err());
+        for i in 0..good.len() {
+            for v in [f64::NAN, f64::INFINITY, 1e6] {
+                let mut bad = good.clone();
+                bad[i] = v;
+                assert!(c.load_state(&bad).is_err(), "value {v} at {i} accepted");
+            }
+        }
+        assert_eq!(c.save_state(), good);
+        c.load_state(&good).expect("good state");
+    }
+}
