@@ -1022,6 +1022,8 @@ impl<M: 'static> DeclarationBuilder<M> {
     }
 }
 
+// `!(a <= b)` on purpose: NaN must fail every bound.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check_range<T: PartialOrd + std::fmt::Display + Copy>(
     p: &mut Vec<String>,
     min: Option<T>,

@@ -778,6 +778,8 @@ fn new_model<M: Model>(
     Ok(model)
 }
 
+// `!(a <= b)` on purpose: NaN must fail every bound.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check_bounds<T: PartialOrd + std::fmt::Display + Copy>(
     x: T,
     min: Option<T>,

@@ -6,33 +6,69 @@
 //! modelDescription.xml ([`Declaration::xml`]), its GUID, the value references, the start values
 //! and the get/set dispatch, so the XML and the binary cannot disagree.
 //!
-//! ```ignore
+//! ```
 //! use std::sync::OnceLock;
 //! use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
 //!
-//! struct Decay { k: f64, x: f64 }
+//! struct Decay {
+//!     k: f64,
+//!     x: f64,
+//! }
 //!
 //! impl Model for Decay {
 //!     fn declaration() -> &'static Declaration<Self> {
 //!         static D: OnceLock<Declaration<Decay>> = OnceLock::new();
 //!         D.get_or_init(|| {
-//!             let mut b = DeclarationBuilder::new("Decay", "Decay");
-//!             b.real("k", |m| m.k).parameter().start(1.0).setter(|m, v| { m.k = v; Ok(()) });
+//!             let mut b = DeclarationBuilder::<Decay>::new("Decay", "Decay");
+//!             b.default_experiment(0.0, 1.0, 0.01);
+//!             b.real("k", |m| m.k)
+//!                 .parameter()
+//!                 .start(1.0)
+//!                 .description("decay rate (1/s)")
+//!                 .setter(|m, v| {
+//!                     m.k = v;
+//!                     Ok(())
+//!                 });
 //!             b.real("x", |m| m.x).output();
 //!             b.build().unwrap_or_else(|e| panic!("{e}"))
 //!         })
 //!     }
-//!     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> { Ok(Decay { k: 0.0, x: 1.0 }) }
-//!     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> { Ok(()) }
+//!     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+//!         Ok(Decay { k: 0.0, x: 1.0 })
+//!     }
+//!     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+//!         if self.k < 0.0 {
+//!             return Err(format!("parameter 'k' = {} must be >= 0", self.k));
+//!         }
+//!         Ok(())
+//!     }
 //!     fn do_step(&mut self, _t: f64, h: f64, _log: &Logger) -> Result<(), StepError> {
 //!         self.x *= (-self.k * h).exp();
 //!         Ok(())
 //!     }
-//!     fn save_state(&self) -> Result<Vec<u8>, String> { /* versioned bytes */ }
-//!     fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> { /* ... */ }
+//!     fn save_state(&self) -> Result<Vec<u8>, String> {
+//!         let mut b = vec![1u8]; // the model's own format version
+//!         b.extend_from_slice(&self.k.to_le_bytes());
+//!         b.extend_from_slice(&self.x.to_le_bytes());
+//!         Ok(b)
+//!     }
+//!     fn load_state(&mut self, b: &[u8]) -> Result<(), String> {
+//!         if b.len() != 17 || b[0] != 1 {
+//!             return Err("Decay state: wrong size or version".into());
+//!         }
+//!         self.k = f64::from_le_bytes(b[1..9].try_into().unwrap());
+//!         self.x = f64::from_le_bytes(b[9..17].try_into().unwrap());
+//!         Ok(())
+//!     }
 //! }
 //!
 //! fmi2_export::export_fmu!(Decay);
+//!
+//! // The packager's view: the XML through the C ABI, the documentation page.
+//! let xml = unsafe { std::ffi::CStr::from_ptr(fmi2rsModelDescription()) };
+//! assert!(xml.to_str().unwrap().contains(Decay::declaration().guid()));
+//! let html = Decay::declaration().documentation_html("<p>Set k, read x.</p>");
+//! assert!(html.contains("decay rate (1/s)"));
 //! ```
 //!
 //! # Sampling semantics (what a model may rely on)

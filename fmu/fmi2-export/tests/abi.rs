@@ -144,7 +144,8 @@ fn guid_is_deterministic_and_follows_the_declaration() {
 #[test]
 fn invalid_declarations_are_refused_naming_the_culprit() {
     type B = DeclarationBuilder<Tiny>;
-    let cases: Vec<(Box<dyn Fn(&mut B)>, &[&str])> = vec![
+    type Case = (Box<dyn Fn(&mut B)>, &'static [&'static str]);
+    let cases: Vec<Case> = vec![
         (
             Box::new(|b: &mut B| {
                 b.real("a", |m| m.a).output();
@@ -731,13 +732,11 @@ fn communication_points_are_compared_with_a_relative_tolerance() {
     let f = Fmu::initialized("tol", None, &[]);
     let t = run(&f, 0.0, 295);
     assert!((t - 2.95).abs() < 1e-12, "{t}");
-    assert_eq!(
-        f.step(2.9500000000030000, H),
-        Status::Ok,
-        "{:?}",
-        f.env.messages()
-    );
-    let now = 2.9500000000030000 + H;
+    // The value a master's accumulated time can reach (the brief's example), written out.
+    #[allow(clippy::excessive_precision)]
+    let late = 2.9500000000030000;
+    assert_eq!(f.step(late, H), Status::Ok, "{:?}", f.env.messages());
+    let now = late + H;
     assert_eq!(f.last_successful_time().1, now);
     assert_eq!(f.step(now + 1e-3, H), Status::Error);
     f.env.expect(&["fmi2DoStep", "is not the FMU's time"]);

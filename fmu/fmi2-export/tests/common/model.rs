@@ -9,6 +9,7 @@ use fmi2_export::{
 };
 
 pub const METHOD_EXACT: i32 = 1;
+#[allow(dead_code)] // unused by the cdylib example
 pub const METHOD_EULER: i32 = 2;
 
 #[derive(Clone, Debug, PartialEq)]
