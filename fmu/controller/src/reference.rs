@@ -1,14 +1,55 @@
 //! Offline flat reference (SPEC §4): a clamped B-spline per axis through the waypoints,
 //! fully at rest at both ends, and the flatness map to `(T, eta)` with exact derivatives.
 //!
-//! API contract (implemented by the reference work; see issue 2 item 2).
+//! - Spline: degree `p` (default 5), `n_ctrl` control points, uniform clamped knots on
+//!   `[t_0, t_N]`. The control points minimise `int |snap|^2 dt` (exact quadratic form) subject
+//!   to every waypoint at its time and velocity, acceleration, jerk and snap zero at both ends
+//!   (`design`). With `limits` set, the same problem gets bounds on a 10 ms grid (SPEC §9b,
+//!   bound-aware design): linear ones on the spline's derivatives, and bounds on the flat map's
+//!   outputs (`T`, its rate, the angles, their rates, `eta_ddot`) imposed by sequential
+//!   linearisation, so they hold for the exact map. Solved with Clarabel.
+//! - Flat map: `a = acc + g e3 - F_drag(vel)/m` (nominal drag, no wind, SPEC §5), `T = m |a|`,
+//!   `zb = a/|a|`, `phi = asin(zb_x s(psi) - zb_y c(psi))`,
+//!   `theta = atan2(zb_x c(psi) + zb_y s(psi), zb_z)`, propagated through second-order jets in
+//!   time so `eta_dot`, `eta_ddot` are exact (they use jerk and snap of the spline).
+//! - `ReferenceConfig::default()` is the plain min-snap reference of SPEC §4 (no limits): it does
+//!   not fit the `default` tuning's bounds (SPEC §9b). The controllers build theirs with
+//!   `ReferenceConfig::for_tuning` / `with_limits_for`, which add the limits that make it fit
+//!   their tuning's bounds. With the SPEC waypoints that needs at least 23-24 control points:
+//!   with 20 the smallest achievable peak thrust rate is 0.309 N/s, above the printed
+//!   0.003 N per 10 ms step (`examples/reference_report.rs`).
 
+mod bspline;
+mod design;
+mod jet;
+#[cfg(test)]
+mod tests;
+
+use crate::tuning::Tuning;
+use jet::Jet;
 use quad_plant::QuadParams;
 use serde::{Deserialize, Serialize};
+use study_metrics::Bounds;
 
-/// Bounds the spline problem may be asked to respect (linear in the control points: they act
-/// on the spline's derivatives on a dense grid). `None` fields are not constrained.
+/// Highest spline degree supported: `sample` works on fixed-size arrays (no allocation).
+pub const MAX_DEGREE: usize = 9;
+
+/// Largest `n_ctrl` accepted: the spline problem is dense in the control points.
+pub const MAX_CTRL: usize = 400;
+
+/// Rest conditions at each end: derivatives 1 (velocity) to 4 (snap) zero.
+const REST_ORDERS: usize = 4;
+
+/// Bounds the spline problem may be asked to respect. `None` fields are not constrained. All act
+/// on a dense time grid (every 10 ms at most, plus the knots).
+/// - The first six are linear in the control points: bounds on one axis's derivative.
+/// - The last six bound the flat map's outputs (SPEC §4), nonlinear in the control points: they
+///   are imposed by sequential linearisation and hold for the exact map at the solution.
+///
+/// Bounding a rate bounds the per-step change at any sample period `dt` by `rate * dt` (mean
+/// value theorem).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct DerivativeLimits {
     /// Per-axis bound on the horizontal acceleration (m/s^2).
     pub acc_xy: Option<f64>,
@@ -22,6 +63,17 @@ pub struct DerivativeLimits {
     pub acc_z: Option<f64>,
     /// Bound on the vertical jerk (m/s^3).
     pub jerk_z: Option<f64>,
+    /// Bound on `|phi_ref|, |theta_ref|` (rad).
+    pub angle: Option<f64>,
+    /// Bound on `|phi_dot_ref|, |theta_dot_ref|` (rad/s).
+    pub angle_rate: Option<f64>,
+    /// Bound on `|phi_ddot_ref|, |theta_ddot_ref|` (rad/s^2), the reference of `tau'`.
+    pub eta_ddot: Option<f64>,
+    /// Bounds on `T_ref` (N).
+    pub thrust_min: Option<f64>,
+    pub thrust_max: Option<f64>,
+    /// Bound on `|dT_ref/dt|` (N/s).
+    pub thrust_rate: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,7 +92,8 @@ pub struct ReferenceConfig {
 }
 
 impl Default for ReferenceConfig {
-    /// SPEC §4 waypoints and times, degree 5, 20 control points, `psi_ref = 0`.
+    /// SPEC §4 waypoints and times, degree 5, 20 control points, `psi_ref = 0`, no derivative
+    /// limits: the plain min-snap reference. Controllers use [`ReferenceConfig::for_tuning`].
     fn default() -> Self {
         Self {
             waypoints: vec![
@@ -83,20 +136,697 @@ pub enum ReferenceError {
     Infeasible(String),
 }
 
-// The items below are the contract of this module, filled in by the reference work:
-//
-// pub struct Reference { .. }          // Clone + Send + Sync
-// impl Reference {
-//     pub fn new(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError>;
-//     pub fn t_start(&self) -> f64;
-//     pub fn t_end(&self) -> f64;
-//     /// Clamped to [t_start, t_end]: before the start and after the end it holds the end
-//     /// point at rest.
-//     pub fn sample(&self, t: f64) -> RefSample;
-//     /// Peak values and per-step changes against every Table 1 bound at sample period dt.
-//     pub fn bound_report(&self, dt: f64) -> BoundReport;
-// }
-// /// Flatness map (SPEC §4): a = acc + g e3 - F_drag(vel)/m - d_hat; T = m|a|; angles from zb, psi.
-// pub fn flat_thrust_angles(model: &QuadParams, acc: [f64; 3], vel: [f64; 3], psi: f64, d_hat: [f64; 3]) -> (f64, f64, f64);
-#[allow(dead_code)]
-fn _contract(_: &QuadParams) {}
+/// The margin `for_tuning` keeps inside each bound (fraction of the bound; of the distance from
+/// hover for the thrust range). The flat-map limits hold exactly at the solution and a rate
+/// bound bounds the per-step change, so the margin is what the controllers get as headroom:
+/// the bound report of the `default` tuning's reference then peaks at 0.95 of the thrust rate
+/// bound (`examples/reference_report.rs`).
+pub const DEFAULT_LIMIT_MARGIN: f64 = 0.05;
+
+impl DerivativeLimits {
+    /// Limits that keep the flat reference inside `b` at sample period `dt`, each `margin`
+    /// (a fraction) inside its bound:
+    /// - on the flat map's outputs: `|phi|, |theta|` within the tighter of `angle_att`,
+    ///   `angle_tq`; their rates within the tighter of `dangle_att`, `dangle_tq` per `dt`;
+    ///   `|eta_ddot|` within `taup`; `T` within `[t_min, t_max]` (the margin taken from the
+    ///   distance to hover); `|dT/dt|` within `dt_max / dt`;
+    /// - the rate of `eta_ddot` (against `dtaup`) needs a third time derivative of the flat map,
+    ///   so it is bounded through its linearisation about hover, `eta_ddot_dot ~ crackle/g`:
+    ///   a per-axis crackle limit `g dtaup/dt`, divided by `|c(psi)| + |s(psi)|` so it also bounds
+    ///   the yaw-rotated components the angles depend on.
+    ///
+    /// `psi` is constant (SPEC §4), so `dpsi` needs nothing.
+    pub fn for_bounds(
+        b: &Bounds,
+        model: &QuadParams,
+        dt: f64,
+        psi: f64,
+        margin: f64,
+    ) -> Result<Self, ReferenceError> {
+        let bad = |what: String| Err(ReferenceError::Invalid(what));
+        if !(dt.is_finite() && dt > 0.0) {
+            return bad(format!("sample period dt = {dt} must be finite and > 0"));
+        }
+        if !(margin.is_finite() && (0.0..1.0).contains(&margin)) {
+            return bad(format!("limit margin = {margin} must be in [0, 1)"));
+        }
+        if !psi.is_finite() {
+            return bad(format!("psi = {psi} must be finite"));
+        }
+        model
+            .validate()
+            .map_err(|e| ReferenceError::Invalid(format!("model: {e}")))?;
+        let hover = model.m * model.g;
+        if !(b.t_min < hover && hover < b.t_max) {
+            return bad(format!(
+                "bounds: the hover thrust m g = {hover} N is not inside [t_min, t_max] = [{}, {}] N, \
+                 so no reference starting at rest fits them",
+                b.t_min, b.t_max
+            ));
+        }
+        let keep = 1.0 - margin;
+        let rot = psi.cos().abs() + psi.sin().abs();
+        let l = Self {
+            crackle_xy: Some(keep * model.g * b.dtaup / dt / rot),
+            angle: Some(keep * b.angle_att.min(b.angle_tq)),
+            angle_rate: Some(keep * b.dangle_att.min(b.dangle_tq) / dt),
+            eta_ddot: Some(keep * b.taup),
+            thrust_min: Some(b.t_min + margin * (hover - b.t_min)),
+            thrust_max: Some(b.t_max - margin * (b.t_max - hover)),
+            thrust_rate: Some(keep * b.dt_max / dt),
+            ..Self::default()
+        };
+        l.validate(model)?;
+        Ok(l)
+    }
+
+    fn named(&self) -> [(&'static str, Option<f64>); 12] {
+        [
+            ("limits.acc_xy", self.acc_xy),
+            ("limits.jerk_xy", self.jerk_xy),
+            ("limits.snap_xy", self.snap_xy),
+            ("limits.crackle_xy", self.crackle_xy),
+            ("limits.acc_z", self.acc_z),
+            ("limits.jerk_z", self.jerk_z),
+            ("limits.angle", self.angle),
+            ("limits.angle_rate", self.angle_rate),
+            ("limits.eta_ddot", self.eta_ddot),
+            ("limits.thrust_min", self.thrust_min),
+            ("limits.thrust_max", self.thrust_max),
+            ("limits.thrust_rate", self.thrust_rate),
+        ]
+    }
+
+    /// Every limit finite and > 0; the hover thrust (where the reference rests) strictly
+    /// inside the thrust bounds.
+    fn validate(&self, model: &QuadParams) -> Result<(), ReferenceError> {
+        for (name, v) in self.named() {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(ReferenceError::Invalid(format!(
+                    "{name} = {v} must be finite and > 0"
+                )));
+            }
+        }
+        let hover = model.m * model.g;
+        if let Some(lo) = self.thrust_min
+            && lo >= hover
+        {
+            return Err(ReferenceError::Invalid(format!(
+                "limits.thrust_min = {lo} N must be below the hover thrust m g = {hover} N, where \
+                 the reference rests"
+            )));
+        }
+        if let Some(hi) = self.thrust_max
+            && hi <= hover
+        {
+            return Err(ReferenceError::Invalid(format!(
+                "limits.thrust_max = {hi} N must be above the hover thrust m g = {hover} N, where \
+                 the reference rests"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Whether any limit is set (the spline problem is then a QP).
+    pub fn any(&self) -> bool {
+        self.named().iter().any(|(_, v)| v.is_some())
+    }
+}
+
+/// The bounds a tuning enforces, in the form the metrics check (SPEC §6b).
+pub fn enforced_bounds(t: &Tuning) -> Bounds {
+    let (a, q) = (&t.attitude, &t.torque);
+    Bounds {
+        t_min: a.t_min,
+        t_max: a.t_max,
+        dt_max: a.dt_max,
+        angle_att: a.angle_max,
+        dangle_att: a.dangle_max,
+        angle_tq: q.angle_max,
+        dangle_tq: q.dangle_max,
+        dpsi: q.dpsi_max,
+        taup: q.taup_max,
+        dtaup: q.dtaup_max,
+    }
+}
+
+impl ReferenceConfig {
+    /// The reference a controller with tuning `tuning` uses: SPEC §4 waypoints, `tuning.n_ctrl`
+    /// control points, and derivative limits that make it fit the tuning's bounds
+    /// (SPEC §9b: "design the reference so that it fits the bounds").
+    pub fn for_tuning(tuning: &Tuning, model: &QuadParams) -> Result<Self, ReferenceError> {
+        Self {
+            n_ctrl: tuning.n_ctrl,
+            ..Self::default()
+        }
+        .with_limits_for(tuning, model)
+    }
+
+    /// This configuration with the derivative limits of [`DerivativeLimits::for_bounds`] for the
+    /// tuning's bounds and sample period, at [`DEFAULT_LIMIT_MARGIN`].
+    pub fn with_limits_for(
+        mut self,
+        tuning: &Tuning,
+        model: &QuadParams,
+    ) -> Result<Self, ReferenceError> {
+        self.limits = DerivativeLimits::for_bounds(
+            &enforced_bounds(tuning),
+            model,
+            tuning.dt,
+            self.psi,
+            DEFAULT_LIMIT_MARGIN,
+        )?;
+        Ok(self)
+    }
+
+    /// Checks every field, naming the one at fault.
+    pub fn validate(&self) -> Result<(), ReferenceError> {
+        let bad = |msg: String| Err(ReferenceError::Invalid(msg));
+        let nw = self.waypoints.len();
+        if nw < 2 {
+            return bad(format!(
+                "waypoints: {nw} given, at least 2 (start and end) are needed"
+            ));
+        }
+        if self.times.len() != nw {
+            return bad(format!(
+                "times: {} given for {nw} waypoints; one time per waypoint is needed",
+                self.times.len()
+            ));
+        }
+        if let Some((i, w)) = self
+            .waypoints
+            .iter()
+            .enumerate()
+            .find(|(_, w)| w.iter().any(|v| !v.is_finite()))
+        {
+            return bad(format!("waypoints[{i}] = {w:?} is not finite"));
+        }
+        if let Some((i, t)) = self.times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
+            return bad(format!("times[{i}] = {t} is not finite"));
+        }
+        if let Some(i) = (1..nw).find(|&i| self.times[i] <= self.times[i - 1]) {
+            return bad(format!(
+                "times[{i}] = {} is not after times[{}] = {}: times must be strictly increasing",
+                self.times[i],
+                i - 1,
+                self.times[i - 1]
+            ));
+        }
+        if !(REST_ORDERS + 1..=MAX_DEGREE).contains(&self.degree) {
+            return bad(format!(
+                "degree = {}: must be in {}..={MAX_DEGREE} (rest in snap at both ends needs a \
+                 snap, SPEC §4)",
+                self.degree,
+                REST_ORDERS + 1
+            ));
+        }
+        let n_eq = nw + 2 * REST_ORDERS;
+        if self.n_ctrl < n_eq {
+            return bad(format!(
+                "n_ctrl = {} is too few: {nw} waypoints and rest (velocity to snap) at both ends \
+                 make {n_eq} conditions, so at least {n_eq} control points are needed",
+                self.n_ctrl
+            ));
+        }
+        if self.n_ctrl > MAX_CTRL {
+            return bad(format!("n_ctrl = {} is more than {MAX_CTRL}", self.n_ctrl));
+        }
+        if !self.psi.is_finite() {
+            return bad(format!("psi = {} is not finite", self.psi));
+        }
+        Ok(())
+    }
+}
+
+/// Per-span data of [`Reference::sample`]: derivatives `0..=4` of each axis as polynomials in
+/// the normalised span time `s = (t - t_span)/h`, already scaled to time derivatives.
+#[derive(Clone, Debug)]
+struct Span {
+    t0: f64,
+    inv_h: f64,
+    /// `d[axis][r][k]`: `d^r x/dt^r = sum_k d[axis][r][k] s^(k - r)`.
+    d: [[[f64; MAX_DEGREE + 1]; REST_ORDERS + 1]; 3],
+}
+
+/// The flat reference of SPEC §4. Built once, offline; `sample` is allocation-free.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    cfg: ReferenceConfig,
+    model: QuadParams,
+    knots: Vec<f64>,
+    ctrl: [Vec<f64>; 3],
+    spans: Vec<Span>,
+    /// Span start times, for the lookup in `sample`.
+    span_t0: Vec<f64>,
+    snap_cost: f64,
+    iterations: usize,
+    rest_start: RefSample,
+    rest_end: RefSample,
+}
+
+/// Step of the grid on which `new` checks the flat map is defined (s).
+const CHECK_GRID: f64 = 1e-3;
+
+impl Reference {
+    pub fn new(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError> {
+        cfg.validate()?;
+        model
+            .validate()
+            .map_err(|e| ReferenceError::Invalid(format!("model: {e}")))?;
+        cfg.limits.validate(model)?;
+        let design = design::solve(cfg, model)?;
+        let basis = &design.basis;
+        let p = cfg.degree;
+        let mut spans = Vec::new();
+        for s in basis.spans() {
+            let (a, b) = (basis.knots[s], basis.knots[s + 1]);
+            let h = b - a;
+            let ders = basis.ders(s, a, p);
+            let first = s - p;
+            let mut d = [[[0.0; MAX_DEGREE + 1]; REST_ORDERS + 1]; 3];
+            for (ax, dax) in d.iter_mut().enumerate() {
+                // Taylor coefficients in s: c_k = x^(k)(a) h^k / k!.
+                let mut c = [0.0; MAX_DEGREE + 1];
+                let mut hk_fact = 1.0;
+                for (k, ck) in c.iter_mut().enumerate().take(p + 1) {
+                    if k > 0 {
+                        hk_fact *= h / k as f64;
+                    }
+                    let dk: f64 = (0..=p)
+                        .map(|j| ders[k][j] * design.ctrl[ax][first + j])
+                        .sum();
+                    *ck = dk * hk_fact;
+                }
+                // d^r/dt^r sum c_k s^k = h^-r sum_k c_k k!/(k-r)! s^(k-r).
+                for (r, row) in dax.iter_mut().enumerate() {
+                    for k in r..=p {
+                        let falling: f64 = ((k - r + 1)..=k).map(|v| v as f64).product();
+                        row[k] = c[k] * falling / h.powi(r as i32);
+                    }
+                }
+            }
+            spans.push(Span {
+                t0: a,
+                inv_h: 1.0 / h,
+                d,
+            });
+        }
+        let snap_cost = design.cost;
+        let span_t0 = spans.iter().map(|s| s.t0).collect();
+        let rest = |pos: [f64; 3]| flat_sample(model, pos, [[0.0; 3]; 4], cfg.psi);
+        let rest_start = rest(cfg.waypoints[0]);
+        let rest_end = rest(cfg.waypoints[cfg.waypoints.len() - 1]);
+        let r = Self {
+            cfg: cfg.clone(),
+            model: *model,
+            knots: design.basis.knots.clone(),
+            ctrl: design.ctrl,
+            spans,
+            span_t0,
+            snap_cost,
+            iterations: design.iterations,
+            rest_start,
+            rest_end,
+        };
+        r.check_flat_map()?;
+        Ok(r)
+    }
+
+    /// The thrust direction must exist (`|a| > 0`) along the whole trajectory.
+    fn check_flat_map(&self) -> Result<(), ReferenceError> {
+        let (t0, t1) = (self.t_start(), self.t_end());
+        let n = ((t1 - t0) / CHECK_GRID).ceil() as usize;
+        for i in 0..=n {
+            let t = t0 + (t1 - t0) * i as f64 / n as f64;
+            let s = self.sample(t);
+            let ok = s.thrust > 1e-6 * self.model.m * self.model.g
+                && s.eta
+                    .iter()
+                    .chain(&s.eta_dot)
+                    .chain(&s.eta_ddot)
+                    .all(|v| v.is_finite());
+            if !ok {
+                return Err(ReferenceError::Invalid(format!(
+                    "waypoints/times: the trajectory needs a thrust of {} N at t = {t} s; the flat \
+                     map has no attitude where a = acc + g e3 - F_drag/m vanishes",
+                    s.thrust
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn config(&self) -> &ReferenceConfig {
+        &self.cfg
+    }
+
+    pub fn t_start(&self) -> f64 {
+        self.cfg.times[0]
+    }
+
+    pub fn t_end(&self) -> f64 {
+        self.cfg.times[self.cfg.times.len() - 1]
+    }
+
+    /// The clamped knot vector.
+    pub fn knots(&self) -> &[f64] {
+        &self.knots
+    }
+
+    /// Control points per axis (x, y, z).
+    pub fn control_points(&self) -> &[Vec<f64>; 3] {
+        &self.ctrl
+    }
+
+    /// `int_{t0}^{tN} |snap|^2 dt`, summed over the axes (the cost the design minimises).
+    pub fn snap_cost(&self) -> f64 {
+        self.snap_cost
+    }
+
+    /// Linearisations the bound-aware design used (0 without limits on the flat map).
+    pub fn design_iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// The reference at `t`. Clamped to `[t_start, t_end]`: before the start and after the end
+    /// (and for a NaN `t`, before) it holds the end point exactly at rest. No heap allocation.
+    pub fn sample(&self, t: f64) -> RefSample {
+        if t.is_nan() || t <= self.t_start() {
+            return self.rest_start;
+        }
+        if t >= self.t_end() {
+            return self.rest_end;
+        }
+        let j = self.span_t0.partition_point(|&a| a <= t).saturating_sub(1);
+        let out = self.eval_span(j, (t - self.spans[j].t0) * self.spans[j].inv_h);
+        let [pos, vel, acc, jerk, snap] = out;
+        flat_sample(&self.model, pos, [vel, acc, jerk, snap], self.cfg.psi)
+    }
+
+    /// Position and derivatives 1..=4 on span `j` at normalised time `s` in `[0, 1]`.
+    fn eval_span(&self, j: usize, s: f64) -> [[f64; 3]; REST_ORDERS + 1] {
+        let span = &self.spans[j];
+        let p = self.cfg.degree;
+        let mut out = [[0.0; 3]; REST_ORDERS + 1];
+        for (ax, d) in span.d.iter().enumerate() {
+            for (r, o) in out.iter_mut().enumerate() {
+                let c = &d[r];
+                let mut v = 0.0;
+                for k in (r..=p).rev() {
+                    v = v * s + c[k];
+                }
+                o[ax] = v;
+            }
+        }
+        out
+    }
+
+    /// Peak values and per-step changes of the reference sampled at `t_start + k dt`, from one
+    /// step before the start to one step after the end (the reference holds at rest outside,
+    /// so the first and last changes are against rest). NaN figures if `dt` is not finite and > 0.
+    pub fn bound_report(&self, dt: f64) -> BoundReport {
+        let mut r = BoundReport {
+            dt,
+            angle_max: 0.0,
+            dangle_max: 0.0,
+            dpsi_max: 0.0,
+            thrust_min: f64::INFINITY,
+            thrust_max: f64::NEG_INFINITY,
+            dthrust_max: 0.0,
+            eta_ddot_max: 0.0,
+            deta_ddot_max: 0.0,
+        };
+        if !(dt.is_finite() && dt > 0.0) {
+            return BoundReport {
+                dt,
+                angle_max: f64::NAN,
+                dangle_max: f64::NAN,
+                dpsi_max: f64::NAN,
+                thrust_min: f64::NAN,
+                thrust_max: f64::NAN,
+                dthrust_max: f64::NAN,
+                eta_ddot_max: f64::NAN,
+                deta_ddot_max: f64::NAN,
+            };
+        }
+        let n = ((self.t_end() - self.t_start()) / dt).ceil() as i64 + 1;
+        let mut prev = self.sample(self.t_start() - dt);
+        for k in 0..=n {
+            let s = self.sample(self.t_start() + k as f64 * dt);
+            for i in 0..2 {
+                r.angle_max = r.angle_max.max(s.eta[i].abs());
+                r.dangle_max = r.dangle_max.max((s.eta[i] - prev.eta[i]).abs());
+            }
+            r.dpsi_max = r.dpsi_max.max((s.eta[2] - prev.eta[2]).abs());
+            for i in 0..3 {
+                r.eta_ddot_max = r.eta_ddot_max.max(s.eta_ddot[i].abs());
+                r.deta_ddot_max = r
+                    .deta_ddot_max
+                    .max((s.eta_ddot[i] - prev.eta_ddot[i]).abs());
+            }
+            r.thrust_min = r.thrust_min.min(s.thrust);
+            r.thrust_max = r.thrust_max.max(s.thrust);
+            r.dthrust_max = r.dthrust_max.max((s.thrust - prev.thrust).abs());
+            prev = s;
+        }
+        r
+    }
+}
+
+/// The flat sample from position and derivatives `[vel, acc, jerk, snap]`.
+fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) -> RefSample {
+    let [vel, acc, jerk, snap] = d;
+    let (t, phi, theta) = flat_jets(model, vel, acc, jerk, snap, psi, [0.0; 3]);
+    RefSample {
+        pos,
+        vel,
+        acc,
+        jerk,
+        snap,
+        eta: [phi.v, theta.v, psi],
+        eta_dot: [phi.d, theta.d, 0.0],
+        eta_ddot: [phi.dd, theta.dd, 0.0],
+        thrust: t.v,
+    }
+}
+
+/// The flat map of SPEC §4 on jets: `(T, phi, theta)` with their first two time derivatives,
+/// from the flat outputs' derivatives (velocity to snap) and a constant yaw and `d_hat`.
+fn flat_jets(
+    model: &QuadParams,
+    vel: [f64; 3],
+    acc: [f64; 3],
+    jerk: [f64; 3],
+    snap: [f64; 3],
+    psi: f64,
+    d_hat: [f64; 3],
+) -> (Jet, Jet, Jet) {
+    // F_drag,i = -k A_i |v_i| v_i (SPEC §2), with v = vel (no wind); its jet uses acc and jerk.
+    let k = 0.5 * model.rho * model.cd;
+    let a: [Jet; 3] = std::array::from_fn(|i| {
+        let gravity = if i == 2 { model.g } else { 0.0 };
+        let drag = Jet::new(vel[i], acc[i], jerk[i]).drag(k * model.area[i]);
+        Jet::new(acc[i], jerk[i], snap[i]) + Jet::constant(gravity - d_hat[i])
+            - drag * (1.0 / model.m)
+    });
+    let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let zb = a.map(|ai| ai / norm);
+    let (sp, cp) = psi.sin_cos();
+    let phi = (zb[0] * sp - zb[1] * cp).asin();
+    let theta = (zb[0] * cp + zb[1] * sp).atan2(zb[2]);
+    (norm * model.m, phi, theta)
+}
+
+/// Flatness map (SPEC §4): `a = acc + g e3 - F_drag(vel)/m - d_hat`; `T = m|a|`; `zb = a/|a|`;
+/// `phi = asin(zb_x s(psi) - zb_y c(psi))`, `theta = atan2(zb_x c(psi) + zb_y s(psi), zb_z)`.
+/// `F_drag` is the model's nominal drag on `vel` with no wind (SPEC §5); zero when `cd = 0`.
+/// Returns `(T, phi, theta)`; `(0, 0, 0)` when `a = 0` (free fall: no thrust direction).
+pub fn flat_thrust_angles(
+    model: &QuadParams,
+    acc: [f64; 3],
+    vel: [f64; 3],
+    psi: f64,
+    d_hat: [f64; 3],
+) -> (f64, f64, f64) {
+    let (t, phi, theta) = flat_jets(model, vel, acc, [0.0; 3], [0.0; 3], psi, d_hat);
+    if t.v == 0.0 {
+        return (0.0, 0.0, 0.0);
+    }
+    (t.v, phi.v, theta.v)
+}
+
+/// What a reference needs of a set of bounds (SPEC §4: "report what the reference needs of the
+/// Table 1 rate budgets"), at one sample period. SI units and radians.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoundReport {
+    /// Sample period of the per-step changes (s).
+    pub dt: f64,
+    /// Max `|phi|, |theta|` (rad).
+    pub angle_max: f64,
+    /// Max per-step change of `phi, theta` (rad).
+    pub dangle_max: f64,
+    /// Max per-step change of `psi` (rad).
+    pub dpsi_max: f64,
+    /// Min and max of `T` (N).
+    pub thrust_min: f64,
+    pub thrust_max: f64,
+    /// Max per-step change of `T` (N).
+    pub dthrust_max: f64,
+    /// Max `|eta_ddot|` over the three axes (rad/s^2): the reference of `tau'`.
+    pub eta_ddot_max: f64,
+    /// Max per-step change of `eta_ddot` (rad/s^2): against the `tau'` rate bound.
+    pub deta_ddot_max: f64,
+}
+
+const RAD2DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// One row of the comparison: name, what, value, bound, display scale and unit, and whether
+/// the bound is a lower one.
+type Row = (
+    &'static str,
+    &'static str,
+    f64,
+    f64,
+    f64,
+    &'static str,
+    bool,
+);
+
+impl BoundReport {
+    fn rows(&self, b: &Bounds) -> [Row; 10] {
+        let d = RAD2DEG;
+        [
+            (
+                "angle_att",
+                "max |phi|, |theta|",
+                self.angle_max,
+                b.angle_att,
+                d,
+                "deg",
+                false,
+            ),
+            (
+                "dangle_att",
+                "max per-step change of phi, theta",
+                self.dangle_max,
+                b.dangle_att,
+                d,
+                "deg",
+                false,
+            ),
+            ("t_min", "min T", self.thrust_min, b.t_min, 1.0, "N", true),
+            ("t_max", "max T", self.thrust_max, b.t_max, 1.0, "N", false),
+            (
+                "dt_max",
+                "max per-step change of T",
+                self.dthrust_max,
+                b.dt_max,
+                1.0,
+                "N",
+                false,
+            ),
+            (
+                "angle_tq",
+                "max |phi|, |theta|",
+                self.angle_max,
+                b.angle_tq,
+                d,
+                "deg",
+                false,
+            ),
+            (
+                "dangle_tq",
+                "max per-step change of phi, theta",
+                self.dangle_max,
+                b.dangle_tq,
+                d,
+                "deg",
+                false,
+            ),
+            (
+                "dpsi",
+                "max per-step change of psi",
+                self.dpsi_max,
+                b.dpsi,
+                d,
+                "deg",
+                false,
+            ),
+            (
+                "taup",
+                "max |eta_ddot|",
+                self.eta_ddot_max,
+                b.taup,
+                d,
+                "deg/s^2",
+                false,
+            ),
+            (
+                "dtaup",
+                "max per-step change of eta_ddot",
+                self.deta_ddot_max,
+                b.dtaup,
+                d,
+                "deg/s^2",
+                false,
+            ),
+        ]
+    }
+
+    /// `value / bound` for each bound of `b` (named as the fields of `Bounds`); at most 1 means
+    /// it fits. For the lower thrust bound the ratio is `t_min / min T`.
+    pub fn ratios(&self, b: &Bounds) -> Vec<(&'static str, f64)> {
+        self.rows(b)
+            .iter()
+            .map(|&(name, _, v, bound, _, _, lower)| {
+                (name, if lower { bound / v } else { v / bound })
+            })
+            .collect()
+    }
+
+    /// `Ok` if the reference fits every bound of `b`; otherwise every misfit, named.
+    pub fn fits(&self, b: &Bounds) -> Result<(), String> {
+        let misfits: Vec<String> = self
+            .rows(b)
+            .iter()
+            .zip(self.ratios(b))
+            .filter(|(_, (_, ratio))| ratio.is_nan() || *ratio > 1.0)
+            .map(
+                |(&(name, what, v, bound, scale, unit, lower), (_, ratio))| {
+                    let rel = if lower { "is below" } else { "exceeds" };
+                    format!(
+                        "{what} {:.4} {unit} {rel} {name} = {:.4} {unit} (ratio {ratio:.3})",
+                        v * scale,
+                        bound * scale
+                    )
+                },
+            )
+            .collect();
+        if misfits.is_empty() {
+            Ok(())
+        } else {
+            Err(format!(
+                "the reference does not fit: {}",
+                misfits.join("; ")
+            ))
+        }
+    }
+
+    /// A table of the figures against `b`, one line per bound, in degrees and newtons.
+    pub fn table(&self, b: &Bounds) -> String {
+        let mut s = String::new();
+        for (&(name, what, v, bound, scale, unit, _), (_, ratio)) in
+            self.rows(b).iter().zip(self.ratios(b))
+        {
+            s.push_str(&format!(
+                "{name:>10}  {what:<34} {:>10.5} {unit:<8} bound {:>9.5}  ratio {ratio:.3}\n",
+                v * scale,
+                bound * scale
+            ));
+        }
+        s
+    }
+}
