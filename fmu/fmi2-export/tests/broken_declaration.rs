@@ -1,0 +1,67 @@
+//! A model whose declaration does not build: the library must refuse to instantiate, say why,
+//! and not crash the host.
+
+#[path = "common/logger.rs"]
+mod logger;
+
+use std::sync::OnceLock;
+
+use fmi2_export::ffi::*;
+use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
+use logger::{Env, callbacks};
+
+struct Broken;
+
+impl Model for Broken {
+    fn declaration() -> &'static Declaration<Self> {
+        static D: OnceLock<Declaration<Broken>> = OnceLock::new();
+        D.get_or_init(|| {
+            let mut b = DeclarationBuilder::<Broken>::new("Broken", "Broken");
+            b.real("x", |_| 0.0).output().start(1.0);
+            b.build().unwrap_or_else(|e| panic!("{e}"))
+        })
+    }
+    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+        Ok(Broken)
+    }
+    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _t: f64, _h: f64, _log: &Logger) -> Result<(), StepError> {
+        Ok(())
+    }
+    fn save_state(&self) -> Result<Vec<u8>, String> {
+        Ok(Vec::new())
+    }
+    fn load_state(&mut self, _bytes: &[u8]) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+fmi2_export::export_fmu!(Broken);
+
+#[test]
+fn an_invalid_declaration_refuses_instantiation_with_the_reason() {
+    assert!(unsafe { fmi2rsModelDescription() }.is_null());
+    let env = Env::default();
+    let cb = callbacks(&env);
+    let c = unsafe {
+        fmi2Instantiate(
+            c"b".as_ptr(),
+            FMI2_CO_SIMULATION,
+            c"{00000000-0000-0000-0000-000000000000}".as_ptr(),
+            std::ptr::null(),
+            &cb,
+            0,
+            0,
+        )
+    };
+    assert!(c.is_null());
+    let r = env.expect(&[
+        "fmi2Instantiate: internal error",
+        "variable 'x'",
+        "must not have a start value",
+    ]);
+    assert_eq!(r.status, Status::Fatal as i32);
+    assert!(env.bad_format.lock().unwrap().is_none());
+}
