@@ -25,7 +25,7 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// The changes from `paper` to `default`, in the order the README's table applies them.
 type Change = (&'static str, fn(&mut Tuning));
-const VARIANTS: [Change; 3] = [
+const VARIANTS: [Change; 4] = [
     ("attitude Np 10 -> 20", |t| t.attitude.np = 20),
     ("torque Qu x 0.01", |t| {
         t.torque.qu = t.torque.qu.map(|q| q * 0.01)
@@ -33,6 +33,10 @@ const VARIANTS: [Change; 3] = [
     ("tau' rate bound 0.1 -> 10 deg/s^2 per step", |t| {
         t.torque.dtaup_max = 10.0 * DEG
     }),
+    (
+        "reference control points 20 -> 26 (bound-aware spline)",
+        |t| t.n_ctrl = 26,
+    ),
 ];
 
 #[derive(Parser, Debug)]
@@ -53,12 +57,21 @@ struct Args {
     /// `paper` plus the first I changes of the README's tuning table (overrides --tuning).
     #[arg(long)]
     variant: Option<usize>,
+    /// `default` with change J (1-based, of the same list) left out, for the leave-one-out table.
+    #[arg(long, hide = true, conflicts_with = "variant")]
+    without: Option<usize>,
     /// Observer bandwidth of mpc_dob (rad/s), for the observer study.
     #[arg(long, hide = true)]
     observer_bandwidth: Option<f64>,
     /// Number of spline control points of the reference (overrides the tuning's).
     #[arg(long, hide = true)]
     n_ctrl: Option<usize>,
+    /// Attitude horizon (overrides the tuning's).
+    #[arg(long, hide = true)]
+    att_np: Option<usize>,
+    /// Torque horizon (overrides the tuning's).
+    #[arg(long, hide = true)]
+    tq_np: Option<usize>,
     /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.
     #[arg(long, hide = true)]
     plain_reference: bool,
@@ -104,6 +117,20 @@ fn real_main() -> Result<(), String> {
             }
             (t, format!("variant{i}"))
         }
+        None if args.without.is_some() => {
+            let j = args.without.unwrap_or(0);
+            if j == 0 || j > VARIANTS.len() {
+                return Err(format!("--without {j}: expected 1..={}", VARIANTS.len()));
+            }
+            let mut t = Tuning::paper();
+            for (i, (_, f)) in VARIANTS.iter().enumerate() {
+                if i + 1 != j {
+                    f(&mut t);
+                }
+            }
+            eprintln!("default without: {}", VARIANTS[j - 1].0);
+            (t, format!("without{j}"))
+        }
         None => {
             let k = TuningKind::from_name(&args.tuning)
                 .ok_or_else(|| format!("--tuning {}: expected default or paper", args.tuning))?;
@@ -126,6 +153,12 @@ fn real_main() -> Result<(), String> {
     if let Some(n) = args.n_ctrl {
         tuning.n_ctrl = n;
     }
+    if let Some(n) = args.att_np {
+        tuning.attitude.np = n;
+    }
+    if let Some(n) = args.tq_np {
+        tuning.torque.np = n;
+    }
     let model = QuadParams::default();
     let reference = if args.plain_reference {
         let cfg = ReferenceConfig {
@@ -137,6 +170,17 @@ fn real_main() -> Result<(), String> {
         reference_for(&tuning, &model, ReferenceConfig::default()).map_err(|e| e.to_string())?
     };
     let reference = Arc::new(reference);
+    if !args.json {
+        let kind = if reference.config().limits.any() {
+            "bound-aware"
+        } else {
+            "plain min-snap"
+        };
+        println!(
+            "reference: {kind}, {} control points",
+            reference.config().n_ctrl
+        );
+    }
     let mut results = Vec::new();
     for &sc in &scenarios {
         for &kind in &kinds {
@@ -197,7 +241,7 @@ fn print_table(results: &[RunResult], tuning: &str) {
         "tuning: {tuning}    (paper, Table 3: IAE 0.0134 scenario 1, 0.2688 scenario 2; 61 ms per step)"
     );
     println!(
-        "{:<3} {:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>8} {:>8} {:>9} {:>5}  {}",
+        "{:<3} {:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>8} {:>8} {:>9} {:>5}  note",
         "sc",
         "ctrl",
         "IAE",
@@ -210,8 +254,7 @@ fn print_table(results: &[RunResult], tuning: &str) {
         "p50 us",
         "p99 us",
         "max us",
-        "fail",
-        "note"
+        "fail"
     );
     for r in results {
         let m = &r.metrics;

@@ -5,7 +5,7 @@ use crate::baselines::lqr::Lqr;
 use crate::baselines::pid::Pid;
 use crate::controller::{Controller, ControllerError, ControllerKind};
 use crate::mpc::TwoLayerMpc;
-use crate::reference::{Reference, ReferenceConfig};
+use crate::reference::{DerivativeLimits, Reference, ReferenceConfig, ReferenceError};
 use crate::tuning::Tuning;
 use quad_plant::QuadParams;
 use std::sync::Arc;
@@ -31,6 +31,11 @@ pub fn build_controller(
 /// The reference a controller with `tuning` tracks: `cfg` (waypoints, times, degree, yaw) with
 /// the tuning's number of control points and the derivative limits that make the flat inputs
 /// fit the tuning's enforced bounds (SPEC §9b: bound-aware spline, `ReferenceConfig::with_limits_for`).
+///
+/// When no spline through the waypoints meets those limits (the spline problem is infeasible:
+/// always so for the `paper` tuning, whose `tau'` rate bound no resting reference fits, SPEC §9b),
+/// it falls back to the plain min-snap reference of SPEC §4 with the same control points, so the
+/// tuning stays runnable (SPEC §6b); `reference.config().limits.any()` tells which one was built.
 pub fn reference_for(
     tuning: &Tuning,
     model: &QuadParams,
@@ -38,10 +43,15 @@ pub fn reference_for(
 ) -> Result<Reference, ControllerError> {
     tuning.validate().map_err(ControllerError::Config)?;
     model.validate()?;
-    let cfg = ReferenceConfig {
+    let plain = ReferenceConfig {
         n_ctrl: tuning.n_ctrl,
+        limits: DerivativeLimits::default(),
         ..cfg
+    };
+    let limited = plain.clone().with_limits_for(tuning, model)?;
+    match Reference::new(&limited, model) {
+        Ok(r) => Ok(r),
+        Err(ReferenceError::Infeasible(_)) => Ok(Reference::new(&plain, model)?),
+        Err(e) => Err(e.into()),
     }
-    .with_limits_for(tuning, model)?;
-    Ok(Reference::new(&cfg, model)?)
 }

@@ -4,10 +4,13 @@
 //! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
 
 pub mod baselines;
+pub mod build;
 pub mod controller;
 pub mod ctc;
+pub mod mpc;
 pub mod reference;
 pub mod riccati;
+pub mod study;
 pub mod tuning;
 
 pub use controller::{

@@ -146,7 +146,7 @@ pub fn run_with(
             .map(|i| (y.pos[i] - r.pos[i]).powi(2))
             .sum::<f64>()
             .sqrt();
-        if !y.to_array().iter().all(|v| v.is_finite()) || !(err <= DIVERGED_ERR) {
+        if !y.to_array().iter().all(|v| v.is_finite()) || err.is_nan() || err > DIVERGED_ERR {
             diverged = Some((t, format!("state non-finite or position error {err:.3e} m")));
             break;
         }

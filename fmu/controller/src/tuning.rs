@@ -121,6 +121,10 @@ impl Tuning {
         t.torque.qu = t.torque.qu.map(|q| q * 0.01);
         // SPEC §9b: a resting min-snap reference needs 4-5x the printed tau' rate budget.
         t.torque.dtaup_max = 10.0 * DEG;
+        // SPEC §9b: the reference must fit the enforced bounds. With 20 control points no spline
+        // through the waypoints meets the bound-aware limits of the printed T rate bound
+        // (`ReferenceConfig::with_limits_for`); 26 is the fewest that does.
+        t.n_ctrl = 26;
         t
     }
 

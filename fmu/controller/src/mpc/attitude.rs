@@ -201,8 +201,7 @@ impl AttitudeMpc {
         let g = self.model.g;
         let psi0_ref = refs[0].eta[2];
         // Linearisation points and discretisation along the horizon.
-        for s in 0..n {
-            let r = &refs[s];
+        for (s, r) in refs.iter().enumerate().take(n) {
             let psi = psi_meas + (r.eta[2] - psi0_ref);
             // Input reference through the flat map of a_ref - d_hat (SPEC §9: the target
             // correction is what makes the estimate useful); d_hat = 0 gives the flat input.

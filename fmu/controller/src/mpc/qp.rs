@@ -13,16 +13,18 @@ use clarabel::solver::{
 use std::time::Instant;
 
 /// Solver settings of both layers. Presolve and zero dropping off so the data can be updated in
-/// place. Tolerances 1e-8 (Clarabel's defaults): the applied inputs are clipped into their bounds
-/// afterwards anyway (SPEC §9b), so the tolerance only decides plan accuracy. Equilibration and
-/// iterative refinement stay on: turning them off saved little here and cost robustness (see the
-/// bench notes in the README).
+/// place. Tolerances 1e-8 (Clarabel's defaults; 1e-7 saved under 5 % and moved the IAE in the
+/// third digit): the applied inputs are clipped into their bounds afterwards anyway (SPEC §9b).
+/// Iterative refinement off: it cost about 30 % of the solve time (measured on both layers) and
+/// changed neither the iteration counts nor the closed-loop figures. Equilibration on: without it
+/// the torque layer needs about 30 % more iterations.
 pub(crate) fn settings(max_iter: u32) -> DefaultSettings<f64> {
     DefaultSettings {
         verbose: false,
         presolve_enable: false,
         input_sparse_dropzeros: false,
         max_iter,
+        iterative_refinement_enable: false,
         ..DefaultSettings::default()
     }
 }
@@ -129,6 +131,10 @@ impl Qp {
                 msg: "Clarabel refuses in-place data updates (presolve or dropped zeros)".into(),
             });
         }
+        // One solve at construction: Clarabel builds its internal timer tree on the first call,
+        // so this keeps that allocation out of the control steps. The data are unchanged by it.
+        let mut solver = solver;
+        solver.solve();
         Ok(Self {
             solver,
             p: p.nzval.clone(),

@@ -1,0 +1,190 @@
+//! Closed-loop acceptance of the two-layer MPC (issue item 10), through the in-process study
+//! (SPEC §7: from rest, 10 s, dt 0.01 s). Release only: `cargo test --release -p quad-controller`.
+
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::study::{self, RunResult, Scenario};
+use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
+use quad_plant::{Plant, QuadParams, State};
+use std::sync::Arc;
+
+fn run(sc: Scenario, kind: ControllerKind, tuning: &Tuning) -> RunResult {
+    let r = study::run(sc, kind, tuning).expect("study run");
+    let m = &r.metrics;
+    eprintln!(
+        "scenario {} {} {}: IAE {:.4} RMSE {:.4} max {:.4} m, violations {} (paper {}), worst {:.2e}, failures {}, p50 {:.0} us{}",
+        sc.number(),
+        kind.name(),
+        tuning.kind.name(),
+        m.iae,
+        m.rmse,
+        m.max_err,
+        m.violations,
+        m.violations_paper,
+        m.worst_violation,
+        m.solver_failures,
+        m.step_us_p50,
+        r.diverged
+            .as_ref()
+            .map(|(t, w)| format!(", diverged at {t} s: {w}"))
+            .unwrap_or_default()
+    );
+    r
+}
+
+fn assert_clean(r: &RunResult) {
+    assert!(r.diverged.is_none(), "diverged: {:?}", r.diverged);
+    assert_eq!(r.samples.len(), 1000, "the run must cover the 10 s");
+    assert_eq!(
+        r.metrics.violations, 0,
+        "violations of the enforced bounds, worst {:.3e}",
+        r.metrics.worst_violation
+    );
+    assert_eq!(r.metrics.solver_failures, 0, "solver failures");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn mpc_scenario1_beats_the_paper() {
+    let r = run(
+        Scenario::One,
+        ControllerKind::Mpc,
+        &Tuning::default_tuning(),
+    );
+    assert_clean(&r);
+    assert!(
+        r.metrics.iae <= 0.0134,
+        "IAE {} > paper 0.0134",
+        r.metrics.iae
+    );
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn mpc_dob_scenario1_beats_the_paper() {
+    let r = run(
+        Scenario::One,
+        ControllerKind::MpcDob,
+        &Tuning::default_tuning(),
+    );
+    assert_clean(&r);
+    assert!(
+        r.metrics.iae <= 0.0134,
+        "IAE {} > paper 0.0134",
+        r.metrics.iae
+    );
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn mpc_dob_scenario2_rejects_the_gust() {
+    let r = run(
+        Scenario::Two,
+        ControllerKind::MpcDob,
+        &Tuning::default_tuning(),
+    );
+    assert_clean(&r);
+    assert!(
+        r.metrics.iae <= 0.2688,
+        "IAE {} > paper 0.2688",
+        r.metrics.iae
+    );
+    assert!(r.metrics.iae <= 0.10, "IAE {} > target 0.10", r.metrics.iae);
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn mpc_scenario2_stays_close() {
+    let r = run(
+        Scenario::Two,
+        ControllerKind::Mpc,
+        &Tuning::default_tuning(),
+    );
+    assert_clean(&r);
+    assert!(
+        r.metrics.max_err < 0.15,
+        "max error {} m >= 0.15 m",
+        r.metrics.max_err
+    );
+}
+
+/// The printed tuning must run (SPEC §6b) whatever it does: no crash, no NaN in what it
+/// outputs, and a clean end (to 10 s or a marked divergence). Figures are printed only.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn paper_tuning_runs_both_scenarios() {
+    for sc in Scenario::ALL {
+        for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+            let r = run(sc, kind, &Tuning::paper());
+            assert!(!r.samples.is_empty());
+            for s in &r.samples {
+                let finite = s.thrust.is_finite()
+                    && s.tau.iter().all(|v| v.is_finite())
+                    && s.phi_star.is_finite()
+                    && s.theta_star.is_finite()
+                    && s.tau_prime.is_some_and(|t| t.iter().all(|v| v.is_finite()));
+                assert!(finite, "non-finite output at t = {}", s.t);
+            }
+            if r.diverged.is_none() {
+                assert_eq!(r.samples.len(), 1000);
+            }
+            assert!(r.metrics.iae.is_finite());
+        }
+    }
+}
+
+/// Issue item 7: save after 300 steps, record 200 more; a fresh controller of the same
+/// configuration loaded with the saved state reproduces them bitwise.
+#[test]
+fn save_load_continues_bitwise() {
+    let model = QuadParams::default();
+    let tuning = Tuning::default_tuning();
+    let reference =
+        Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference"));
+    for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+        let mut a = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
+        let init = State {
+            pos: reference.sample(0.0).pos,
+            ..State::default()
+        };
+        let mut plant = Plant::new(model, init, Scenario::Two.wind(), 1e-3).unwrap();
+        let dt = tuning.dt;
+        for k in 0..300 {
+            let (cmd, _) = a.step(k as f64 * dt, plant.state());
+            plant.step(&cmd, [0.0; 3], dt).unwrap();
+        }
+        let saved = a.save_state();
+        let plant_saved = plant.save_state();
+        let mut first = Vec::new();
+        for k in 300..500 {
+            let (cmd, d) = a.step(k as f64 * dt, plant.state());
+            first.push((cmd, d.phi_star, d.theta_star, d.tau_prime, d.d_hat));
+            plant.step(&cmd, [0.0; 3], dt).unwrap();
+        }
+        let mut b = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
+        b.load_state(&saved).unwrap();
+        plant.load_state(&plant_saved).unwrap();
+        for (i, k) in (300..500).enumerate() {
+            let (cmd, d) = b.step(k as f64 * dt, plant.state());
+            let got = (cmd, d.phi_star, d.theta_star, d.tau_prime, d.d_hat);
+            let want = first[i];
+            let bits = |x: &(quad_plant::Wrench, f64, f64, [f64; 3], [f64; 3])| -> Vec<u64> {
+                [x.0.thrust, x.1, x.2]
+                    .iter()
+                    .chain(&x.0.tau)
+                    .chain(&x.3)
+                    .chain(&x.4)
+                    .map(|v| v.to_bits())
+                    .collect()
+            };
+            assert_eq!(
+                bits(&got),
+                bits(&want),
+                "{}: step {k} differs after load",
+                kind.name()
+            );
+            plant.step(&cmd, [0.0; 3], dt).unwrap();
+        }
+        // A state of the other kind or a truncated one is refused.
+        assert!(b.load_state(&saved[..saved.len() - 1]).is_err());
+    }
+}
