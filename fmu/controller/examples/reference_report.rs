@@ -1,6 +1,7 @@
 //! What the flat reference needs of the bounds (SPEC §4, §9b): the plain min-snap reference at
-//! 16 / 18 / 20 control points and the bound-aware one of the `default` tuning, against the
-//! printed Table 1 (`paper`) and the `default` tuning's bounds.
+//! 16 / 18 / 20 / 24 / 26 control points and the bound-aware one of the `default` tuning at
+//! 20 to 26, against the printed Table 1 (`paper`) and the `default` tuning's bounds; and
+//! whether a bound-aware reference can fit the printed Table 1 at all.
 //!
 //! `cargo run --release -p quad-controller --example reference_report`
 
@@ -48,7 +49,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             &bounds,
         );
     }
-    for n in [default.n_ctrl, 20, 22, 23, 24, 26] {
+    println!("(the default tuning has n_ctrl = {})\n", default.n_ctrl);
+    for n in [20, 22, 23, 24, 26] {
         let t = Tuning {
             n_ctrl: n,
             ..default

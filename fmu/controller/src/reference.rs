@@ -15,9 +15,9 @@
 //! - `ReferenceConfig::default()` is the plain min-snap reference of SPEC §4 (no limits): it does
 //!   not fit the `default` tuning's bounds (SPEC §9b). The controllers build theirs with
 //!   `ReferenceConfig::for_tuning` / `with_limits_for`, which add the limits that make it fit
-//!   their tuning's bounds. With the SPEC waypoints that needs at least 23-24 control points:
-//!   with 20 the smallest achievable peak thrust rate is 0.309 N/s, above the printed
-//!   0.003 N per 10 ms step (`examples/reference_report.rs`).
+//!   their tuning's bounds. With the SPEC waypoints and the 5 % margin that needs at least 24
+//!   control points: with 20 the smallest achievable peak thrust rate is 0.309 N/s, above the
+//!   printed 0.003 N per 10 ms step (`examples/reference_report.rs`).
 
 mod bspline;
 mod design;
@@ -196,7 +196,7 @@ impl DerivativeLimits {
             thrust_rate: Some(keep * b.dt_max / dt),
             ..Self::default()
         };
-        l.validate(model)?;
+        l.validate_for(model)?;
         Ok(l)
     }
 
@@ -217,9 +217,8 @@ impl DerivativeLimits {
         ]
     }
 
-    /// Every limit finite and > 0; the hover thrust (where the reference rests) strictly
-    /// inside the thrust bounds.
-    fn validate(&self, model: &QuadParams) -> Result<(), ReferenceError> {
+    /// Every limit finite and > 0.
+    fn validate(&self) -> Result<(), ReferenceError> {
         for (name, v) in self.named() {
             if let Some(v) = v
                 && !(v.is_finite() && v > 0.0)
@@ -229,6 +228,13 @@ impl DerivativeLimits {
                 )));
             }
         }
+        Ok(())
+    }
+
+    /// The hover thrust of `model` (where the reference rests) strictly inside the thrust
+    /// limits.
+    fn validate_for(&self, model: &QuadParams) -> Result<(), ReferenceError> {
+        self.validate()?;
         let hover = model.m * model.g;
         if let Some(lo) = self.thrust_min
             && lo >= hover
@@ -301,7 +307,8 @@ impl ReferenceConfig {
         Ok(self)
     }
 
-    /// Checks every field, naming the one at fault.
+    /// Checks every field, naming the one at fault (the thrust limits against the model's
+    /// hover thrust are checked by [`Reference::new`]).
     pub fn validate(&self) -> Result<(), ReferenceError> {
         let bad = |msg: String| Err(ReferenceError::Invalid(msg));
         let nw = self.waypoints.len();
@@ -357,7 +364,7 @@ impl ReferenceConfig {
         if !self.psi.is_finite() {
             return bad(format!("psi = {} is not finite", self.psi));
         }
-        Ok(())
+        self.limits.validate()
     }
 }
 
@@ -387,8 +394,9 @@ pub struct Reference {
     rest_end: RefSample,
 }
 
-/// Step of the grid on which `new` checks the flat map is defined (s).
+/// Step of the grid on which `new` checks the flat map is defined (s), and the most points.
 const CHECK_GRID: f64 = 1e-3;
+const CHECK_POINTS: f64 = 1e6;
 
 impl Reference {
     pub fn new(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError> {
@@ -396,7 +404,7 @@ impl Reference {
         model
             .validate()
             .map_err(|e| ReferenceError::Invalid(format!("model: {e}")))?;
-        cfg.limits.validate(model)?;
+        cfg.limits.validate_for(model)?;
         let design = design::solve(cfg, model)?;
         let basis = &design.basis;
         let p = cfg.degree;
@@ -458,7 +466,7 @@ impl Reference {
     /// The thrust direction must exist (`|a| > 0`) along the whole trajectory.
     fn check_flat_map(&self) -> Result<(), ReferenceError> {
         let (t0, t1) = (self.t_start(), self.t_end());
-        let n = ((t1 - t0) / CHECK_GRID).ceil() as usize;
+        let n = ((t1 - t0) / CHECK_GRID).ceil().min(CHECK_POINTS) as usize;
         for i in 0..=n {
             let t = t0 + (t1 - t0) * i as f64 / n as f64;
             let s = self.sample(t);
@@ -506,7 +514,8 @@ impl Reference {
         self.snap_cost
     }
 
-    /// Linearisations the bound-aware design used (0 without limits on the flat map).
+    /// QPs the bound-aware design solved (0 without limits, or when the plain min-snap spline
+    /// already meets them).
     pub fn design_iterations(&self) -> usize {
         self.iterations
     }

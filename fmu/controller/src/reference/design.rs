@@ -31,6 +31,9 @@ use quad_plant::QuadParams;
 /// `degree` are bounded exactly, and the rest up to their variation within 10 ms.
 pub const LIMIT_GRID: f64 = 0.01;
 
+/// Most points of the limit grid (beyond it, for long trajectories, its step grows).
+const LIMIT_POINTS: f64 = 100_000.0;
+
 /// Order of the snap (the cost and the rest conditions go up to it).
 const SNAP: usize = 4;
 
@@ -411,9 +414,12 @@ fn limited(
     let nz = red.nz();
     let w = 3 * nz;
     let mut grid = Vec::new();
-    for s in basis.spans() {
+    let spans = basis.spans();
+    let duration = basis.knots[basis.knots.len() - 1] - basis.knots[0];
+    let step = LIMIT_GRID.max(duration / LIMIT_POINTS);
+    for s in spans {
         let (a, b) = (basis.knots[s], basis.knots[s + 1]);
-        let pieces = ((b - a) / LIMIT_GRID).ceil().max(1.0) as usize;
+        let pieces = ((b - a) / step).ceil().max(1.0) as usize;
         for i in 0..=pieces {
             let t = a + (b - a) * i as f64 / pieces as f64;
             let d = basis.ders(s, t, CRACKLE);
