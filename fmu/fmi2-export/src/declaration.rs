@@ -367,6 +367,22 @@ impl<M> RealHandle<'_, M> {
         self.spec.display_unit = Some(display_unit.into());
         self
     }
+    /// [`Self::unit`] unless `unit` is empty (dimensionless): for table-driven declarations.
+    pub fn with_unit(self, unit: &str) -> Self {
+        if unit.is_empty() {
+            self
+        } else {
+            self.unit(unit)
+        }
+    }
+    /// [`Self::display_unit`] unless `display_unit` is empty.
+    pub fn with_display_unit(self, display_unit: &str) -> Self {
+        if display_unit.is_empty() {
+            self
+        } else {
+            self.display_unit(display_unit)
+        }
+    }
     pub fn quantity(self, quantity: impl Into<String>) -> Self {
         self.spec.quantity = Some(quantity.into());
         self
@@ -490,6 +506,8 @@ pub struct DeclarationBuilder<M> {
     author: Option<String>,
     version: Option<String>,
     units: Vec<md::Unit>,
+    /// Names in `units` declared by [`Self::default_unit`]: an explicit unit replaces them.
+    default_units: HashSet<String>,
     type_definitions: Vec<md::SimpleType>,
     log_categories: Vec<md::LogCategory>,
     default_experiment: Option<md::DefaultExperiment>,
@@ -508,6 +526,7 @@ impl<M: 'static> DeclarationBuilder<M> {
             author: None,
             version: None,
             units: Vec::new(),
+            default_units: HashSet::new(),
             type_definitions: Vec::new(),
             log_categories: STANDARD_LOG_CATEGORIES
                 .iter()
@@ -542,8 +561,23 @@ impl<M: 'static> DeclarationBuilder<M> {
 
     /// Declares a unit, with its base unit and display units (FMI 2.0:
     /// `value_display = factor * value_unit + offset`, e.g. `deg` of `rad` has factor 180/pi).
+    /// It replaces a default unit of the same name (see [`crate::si`]); declaring a unit twice
+    /// otherwise is an error. Units no variable uses are left out of the XML.
     pub fn unit(&mut self, unit: md::Unit) -> &mut Self {
+        if self.default_units.remove(&unit.name) {
+            self.units.retain(|u| u.name != unit.name);
+        }
         self.units.push(unit);
+        self
+    }
+
+    /// Declares a unit unless one of that name is declared already; an explicit
+    /// [`Self::unit`] of the same name later replaces it.
+    pub fn default_unit(&mut self, unit: md::Unit) -> &mut Self {
+        if !self.units.iter().any(|u| u.name == unit.name) {
+            self.default_units.insert(unit.name.clone());
+            self.units.push(unit);
+        }
         self
     }
 
@@ -780,6 +814,17 @@ impl<M: 'static> DeclarationBuilder<M> {
             }
         }
         let mut problems = self.problems();
+        // Only the units some variable or type uses go into the XML.
+        let used: HashSet<String> = self
+            .variables
+            .iter()
+            .filter_map(|v| v.unit().map(str::to_string))
+            .chain(self.type_definitions.iter().filter_map(|t| match &t.kind {
+                md::SimpleTypeKind::Real { unit, .. } => unit.clone(),
+                _ => None,
+            }))
+            .collect();
+        self.units.retain(|u| used.contains(&u.name));
         let [real, integer, boolean, string] = tables;
         let mut decl = Declaration {
             model_name: self.model_name,

@@ -124,6 +124,7 @@ mod hash;
 mod html;
 mod instance;
 mod logger;
+pub mod si;
 mod uri;
 
 use std::path::Path;

@@ -232,6 +232,52 @@ fn invalid_declarations_are_refused_naming_the_culprit() {
 }
 
 #[test]
+fn si_units_are_declared_on_demand_and_can_be_overridden() {
+    let mut b = DeclarationBuilder::<Tiny>::new("Tiny", "Tiny");
+    fmi2_export::si::declare_units(&mut b);
+    // An explicit unit replaces the default of the same name.
+    b.unit_with(
+        "m",
+        fmi2_export::BaseUnit {
+            m: 1,
+            ..Default::default()
+        },
+        &[("cm", 100.0)],
+    );
+    b.real("angle", |m| m.a)
+        .output()
+        .unit("rad")
+        .display_unit("deg");
+    b.real("pos", |m| m.a).output().unit("m").display_unit("cm");
+    b.real("w", |m| m.a)
+        .output()
+        .with_unit("rad/s")
+        .with_display_unit("rpm");
+    b.real("ratio", |m| m.a)
+        .output()
+        .with_unit("")
+        .with_display_unit("");
+    let d = b.build().unwrap();
+    let md = d.model_description();
+    assert!(md.check().is_empty(), "{:?}", md.check());
+    let names: Vec<&str> = md
+        .unit_definitions
+        .iter()
+        .map(|u| u.name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["rad", "rad/s", "m"],
+        "only the units in use, in declaration order"
+    );
+    let m = &md.unit_definitions[2];
+    assert_eq!(m.display_units.len(), 1);
+    assert_eq!(m.display_units[0].name, "cm");
+    assert!(!d.xml().contains("kg/m3"));
+    assert_eq!(md.variable("ratio").unwrap().unit(), None);
+}
+
+#[test]
 fn documentation_lists_every_variable_and_the_usage() {
     let html = Dahlquist::declaration().documentation_html("<p id=\"usage\">Run it.</p>");
     assert!(html.starts_with("<!DOCTYPE html>"));
