@@ -147,6 +147,27 @@ pub fn fmi2_get_version() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// The generated documentation page (variables with units, sampling semantics, the model's
+/// usage notes), NUL-terminated and cached in `cell`; NULL if it cannot be built.
+pub fn fmi2rs_documentation<M: Model>(
+    cell: &'static std::sync::OnceLock<std::ffi::CString>,
+) -> *const c_char {
+    let page = || {
+        let html = M::declaration().documentation_html(M::usage_html());
+        std::ffi::CString::new(html.replace('\0', "")).expect("NULs removed")
+    };
+    match catch_unwind(|| cell.get_or_init(page).as_ptr()) {
+        Ok(p) => p,
+        Err(p) => {
+            eprintln!(
+                "fmi2rsDocumentation: internal error: {}",
+                panic_message(p.as_ref())
+            );
+            std::ptr::null()
+        }
+    }
+}
+
 /// The generated modelDescription.xml, NUL-terminated, valid for the life of the library;
 /// NULL if the declaration cannot be built (the error is then printed to stderr, as there is
 /// no logger).

@@ -210,12 +210,21 @@ pub trait Model: Send + Sized + 'static {
     fn terminate(&mut self, _log: &Logger) -> Result<(), String> {
         Ok(())
     }
+
+    /// An HTML fragment on how to use the model (inserted as given), placed in the generated
+    /// documentation page ([`Declaration::documentation_html`], returned by the
+    /// `fmi2rsDocumentation` symbol and written by the packager as `documentation/index.html`).
+    fn usage_html() -> &'static str {
+        ""
+    }
 }
 
 /// Emits every FMI 2.0 common and co-simulation function as an unmangled `extern "C"` symbol
-/// for the model type, plus `fmi2rsModelDescription() -> const char*`, which returns the
-/// generated modelDescription.xml (NUL-terminated, valid for the life of the library) so that
-/// a packager can obtain it through the C ABI alone.
+/// for the model type, plus two non-standard symbols for packagers, so that the FMU's files
+/// come from the same declaration as the binary, through the C ABI alone:
+/// `fmi2rsModelDescription() -> const char*` (the modelDescription.xml) and
+/// `fmi2rsDocumentation() -> const char*` (documentation/index.html, with
+/// [`Model::usage_html`]), both NUL-terminated and valid for the life of the library.
 ///
 /// Invoke it once, at the root of the model's `cdylib` crate: `fmi2_export::export_fmu!(MyModel);`
 #[macro_export]
@@ -243,6 +252,16 @@ macro_rules! export_fmu {
         #[allow(non_snake_case)]
         pub unsafe extern "C" fn fmi2rsModelDescription() -> *const ::std::ffi::c_char {
             $crate::abi::fmi2rs_model_description::<$model>()
+        }
+
+        /// # Safety
+        /// None required; returns the generated documentation page (static) or NULL.
+        #[unsafe(no_mangle)]
+        #[allow(non_snake_case)]
+        pub unsafe extern "C" fn fmi2rsDocumentation() -> *const ::std::ffi::c_char {
+            // One page per model type: the static lives in this expansion, not in a generic fn.
+            static DOC: ::std::sync::OnceLock<::std::ffi::CString> = ::std::sync::OnceLock::new();
+            $crate::abi::fmi2rs_documentation::<$model>(&DOC)
         }
 
         /// # Safety

@@ -107,6 +107,19 @@ fn xml_is_valid_and_matches_the_declaration() {
 }
 
 #[test]
+fn documentation_page_through_the_c_abi() {
+    let p = unsafe { fmi2rsDocumentation() };
+    assert!(!p.is_null());
+    let html = unsafe { CStr::from_ptr(p) }.to_str().unwrap();
+    assert!(html.contains(Dahlquist::usage_html()));
+    assert_eq!(
+        html,
+        Dahlquist::declaration().documentation_html(Dahlquist::usage_html())
+    );
+    assert_eq!(unsafe { fmi2rsDocumentation() }, p, "built once");
+}
+
+#[test]
 fn types_platform_and_version() {
     let p = unsafe { CStr::from_ptr(fmi2GetTypesPlatform()) };
     let v = unsafe { CStr::from_ptr(fmi2GetVersion()) };

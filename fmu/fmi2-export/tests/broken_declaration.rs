@@ -43,6 +43,7 @@ fmi2_export::export_fmu!(Broken);
 #[test]
 fn an_invalid_declaration_refuses_instantiation_with_the_reason() {
     assert!(unsafe { fmi2rsModelDescription() }.is_null());
+    assert!(unsafe { fmi2rsDocumentation() }.is_null());
     let env = Env::default();
     let cb = callbacks(&env);
     let c = unsafe {

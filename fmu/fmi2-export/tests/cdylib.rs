@@ -11,8 +11,8 @@ use fmi2_export::model_description::ModelDescription;
 use libloading::{Library, Symbol};
 
 /// Every function of FMI 2.0 for co-simulation (common and CS-specific), plus this crate's
-/// `fmi2rsModelDescription`.
-const SYMBOLS: [&str; 35] = [
+/// `fmi2rsModelDescription` and `fmi2rsDocumentation`.
+const SYMBOLS: [&str; 36] = [
     "fmi2GetTypesPlatform",
     "fmi2GetVersion",
     "fmi2SetDebugLogging",
@@ -48,6 +48,7 @@ const SYMBOLS: [&str; 35] = [
     "fmi2GetBooleanStatus",
     "fmi2GetStringStatus",
     "fmi2rsModelDescription",
+    "fmi2rsDocumentation",
 ];
 
 /// `cargo test` builds the examples next to the test binaries' `deps` folder.

@@ -197,6 +197,10 @@ impl Model for Dahlquist {
         D.get_or_init(build)
     }
 
+    fn usage_html() -> &'static str {
+        "<p id=\"usage\">Set <code>k</code>, step, read <code>x</code>.</p>"
+    }
+
     fn new(ctx: &InstanceContext<'_>) -> Result<Self, String> {
         ctx.logger.debug("logModel", "creating Dahlquist");
         Ok(Dahlquist {
