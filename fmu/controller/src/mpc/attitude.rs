@@ -436,19 +436,105 @@ mod tests {
             let st = AxisStep::zoh(slope, dt);
             let (mut p, mut v) = (0.3, -0.7);
             let w = 1.7;
-            let k = 100_000;
+            // RK4 is exact to rounding here (the error term is (slope h)^4 ~ 1e-20).
+            let k = 1000;
             let h = dt / k as f64;
+            let f = |v: f64| slope * v + w;
             for _ in 0..k {
-                let (p0, v0) = (p, v);
-                // Midpoint.
-                let vm = v0 + 0.5 * h * (slope * v0 + w);
-                p = p0 + h * vm;
-                v = v0 + h * (slope * vm + w);
+                let k1 = (v, f(v));
+                let k2 = (v + 0.5 * h * k1.1, f(v + 0.5 * h * k1.1));
+                let k3 = (v + 0.5 * h * k2.1, f(v + 0.5 * h * k2.1));
+                let k4 = (v + h * k3.1, f(v + h * k3.1));
+                p += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+                v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
             }
             let pz = 0.3 + st.a01 * -0.7 + st.b0 * w;
             let vz = st.a11 * -0.7 + st.b1 * w;
             assert!((p - pz).abs() < 1e-12, "slope {slope}: p {p} vs {pz}");
             assert!((v - vz).abs() < 1e-12, "slope {slope}: v {v} vs {vz}");
+        }
+    }
+
+    /// The condensed `P`, `q` reproduce the cost of eq. 7-9 evaluated by simulating the
+    /// linearised ZOH model: `J(z) - J(0) = z'Pz + 2 q'z` (`P`, `q` are `H`, `g` of
+    /// `J = z'Hz + 2 g'z + c`), for a few input deviations `z`, off the reference.
+    #[test]
+    fn condensed_cost_matches_simulation() {
+        use crate::reference::{Reference, ReferenceConfig};
+        let model = QuadParams::default();
+        let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
+        let mut tun = crate::tuning::Tuning::default_tuning().attitude;
+        tun.qdu = [0.3, 0.2, 0.1];
+        let n = tun.np;
+        let dt = 0.01;
+        let t0 = 2.0;
+        let refs: Vec<RefSample> = (0..=n)
+            .map(|s| reference.sample(t0 + s as f64 * dt))
+            .collect();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs).unwrap();
+        mpc.u_prev = [5.0, 0.01, -0.02];
+        let r0 = &refs[0];
+        let x0 = [
+            r0.pos[0] + 0.01,
+            r0.pos[1] - 0.02,
+            r0.pos[2] + 0.005,
+            r0.vel[0] - 0.03,
+            r0.vel[1] + 0.01,
+            r0.vel[2],
+        ];
+        let d_hat = [0.05, -0.02, 0.01];
+        mpc.prepare(x0, 0.01, &refs, d_hat);
+        let cost = |z: &[f64]| -> f64 {
+            let mut x = x0;
+            let mut j = 0.0;
+            for s in 0..n {
+                let u: [f64; 3] = std::array::from_fn(|c| z[3 * s + c] + mpc.uref[s][c]);
+                let prev = if s == 0 {
+                    mpc.u_prev
+                } else {
+                    std::array::from_fn(|c| z[3 * (s - 1) + c] + mpc.uref[s - 1][c])
+                };
+                for c in 0..3 {
+                    j += tun.qu[c] * z[3 * s + c].powi(2) + tun.qdu[c] * (u[c] - prev[c]).powi(2);
+                }
+                for i in 0..3 {
+                    let st = mpc.steps[s][i];
+                    let bz: f64 = (0..3).map(|c| mpc.bc[s][i][c] * z[3 * s + c]).sum();
+                    let w = mpc.wfree[s][i] + bz;
+                    let (p, v) = (x[i], x[3 + i]);
+                    x[i] = p + st.a01 * v + st.b0 * w;
+                    x[3 + i] = st.a11 * v + st.b1 * w;
+                }
+                let q = if s + 1 == n { tun.qtx } else { tun.qx };
+                let r = &refs[s + 1];
+                for i in 0..3 {
+                    j +=
+                        q[i] * (x[i] - r.pos[i]).powi(2) + q[3 + i] * (x[3 + i] - r.vel[i]).powi(2);
+                }
+            }
+            j
+        };
+        let nv = 3 * n;
+        let p_full = |i: usize, j: usize| mpc.qp.p[upper_index(i.min(j), i.max(j))];
+        let j0 = cost(&vec![0.0; nv]);
+        for trial in 0..3 {
+            let z: Vec<f64> = (0..nv)
+                .map(|k| {
+                    0.01 * ((k * 7 + trial * 13) as f64).sin() * if k % 3 == 0 { 10.0 } else { 1.0 }
+                })
+                .collect();
+            let mut quad = 0.0;
+            for i in 0..nv {
+                for j in 0..nv {
+                    quad += z[i] * p_full(i, j) * z[j];
+                }
+                quad += 2.0 * mpc.qp.q[i] * z[i];
+            }
+            let direct = cost(&z) - j0;
+            assert!(
+                (quad - direct).abs() <= 1e-9 * direct.abs().max(1.0),
+                "trial {trial}: condensed {quad} vs simulated {direct}"
+            );
         }
     }
 

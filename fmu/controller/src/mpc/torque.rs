@@ -275,3 +275,108 @@ impl TorqueMpc {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The constant Hessian and the gradient reproduce the cost evaluated by simulating the
+    /// double integrator (`J(z) - J(0) = 1/2 z'Pz + q'z` over `tau'`, slacks at zero), and the
+    /// constraint rows give the simulated angles and angle changes.
+    #[test]
+    fn condensed_cost_and_rows_match_simulation() {
+        let mut tun = crate::tuning::Tuning::default_tuning().torque;
+        tun.qdu = [0.2, 0.3, 0.4];
+        let dt = 0.01;
+        let mut mpc = TorqueMpc::new(&tun, dt, 1e4).unwrap();
+        let n = tun.np;
+        let eta_ref: Vec<f64> = (0..n).map(|s| 0.02 + 0.001 * s as f64).collect();
+        let rate_ref: Vec<f64> = (0..n).map(|s| 0.1 - 0.01 * s as f64).collect();
+        let taup_ref: Vec<f64> = (0..n).map(|s| 0.3 * (s as f64).cos()).collect();
+        for ax in 0..3 {
+            mpc.axes[ax].prev = 0.05;
+            let inp = AxisInput {
+                eta0: 0.01,
+                rate0: -0.05,
+                eta_ref: &eta_ref,
+                rate_ref: &rate_ref,
+                taup_ref: &taup_ref,
+            };
+            mpc.step_axis(ax, &inp);
+            let a = &mpc.axes[ax];
+            let prev = 0.05;
+            let cost = |z: &[f64]| -> (f64, Vec<f64>, Vec<f64>) {
+                let (mut e, mut r) = (inp.eta0, inp.rate0);
+                let mut j = 0.0;
+                let mut etas = vec![];
+                let mut changes = vec![];
+                for s in 0..n {
+                    let before = if s == 0 { prev } else { z[s - 1] };
+                    j += a.qu * (z[s] - taup_ref[s]).powi(2) + a.qdu * (z[s] - before).powi(2);
+                    let e_new = e + dt * r + 0.5 * dt * dt * z[s];
+                    changes.push(e_new - e);
+                    e = e_new;
+                    r += dt * z[s];
+                    etas.push(e);
+                    let (wa, wr) = if s + 1 == n {
+                        (a.qta, a.qtr)
+                    } else {
+                        (a.qa, a.qr)
+                    };
+                    j += wa * (e - eta_ref[s]).powi(2) + wr * (r - rate_ref[s]).powi(2);
+                }
+                (j, etas, changes)
+            };
+            // q as built from the step's data (prev = 0.05 before the step overwrote it).
+            let mut g = vec![0.0; n];
+            for (r, gr) in g.iter_mut().enumerate() {
+                let mut v = -a.qu * taup_ref[r];
+                if r == 0 {
+                    v -= a.qdu * prev;
+                }
+                for s in (r + 1)..=n {
+                    let (wa, wr) = if s == n { (a.qta, a.qtr) } else { (a.qa, a.qr) };
+                    let e_eta = inp.eta0 + s as f64 * dt * inp.rate0 - eta_ref[s - 1];
+                    let e_rate = inp.rate0 - rate_ref[s - 1];
+                    v += wa * mpc.g_eta[(s - 1) * n + r] * e_eta + wr * dt * e_rate;
+                }
+                *gr = 2.0 * v;
+            }
+            assert!(
+                (0..n).all(|r| (g[r] - a.qp.q[r]).abs() < 1e-12),
+                "axis {ax}: q differs from the gradient of the data"
+            );
+            let (j0, eta0s, ch0) = cost(&vec![0.0; n]);
+            let z: Vec<f64> = (0..n).map(|k| 0.2 * ((3 * k + ax) as f64).sin()).collect();
+            let (jz, etas, changes) = cost(&z);
+            let pf = |i: usize, j: usize| a.qp.p[upper_index(i.min(j), i.max(j))];
+            let mut quad = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    quad += 0.5 * z[i] * pf(i, j) * z[j];
+                }
+                quad += a.qp.q[i] * z[i];
+            }
+            assert!(
+                (quad - (jz - j0)).abs() < 1e-9 * (jz - j0).abs().max(1.0),
+                "axis {ax}: {quad} vs {}",
+                jz - j0
+            );
+            for s in 0..n {
+                let lin: f64 = (0..n).map(|r| mpc.g_eta[s * n + r] * z[r]).sum();
+                assert!(
+                    (eta0s[s] + lin - etas[s]).abs() < 1e-14,
+                    "axis {ax}: eta row {s}"
+                );
+                // Angle-change row: dt^2 on earlier inputs, dt^2/2 on the last one.
+                let lin: f64 = (0..=s)
+                    .map(|r| if r == s { 0.5 * dt * dt } else { dt * dt } * z[r])
+                    .sum();
+                assert!(
+                    (ch0[s] + lin - changes[s]).abs() < 1e-14,
+                    "axis {ax}: change row {s}"
+                );
+            }
+        }
+    }
+}
