@@ -1,1 +1,580 @@
-fn main() {}
+//! `harness`: the co-simulation harness of the quadcopter study (see `harness --help`).
+//!
+//! Without a command: package the FMUs if missing or stale, run SPEC §7 scenarios 1 and 2
+//! through them for mpc, mpc_dob, pid and lqr (default tuning) and mpc (paper tuning), print the
+//! comparison with the paper's Table 3 and write `results/`. Only this file prints; every error
+//! is one line naming the FMU, the call and the time, with a non-zero exit.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use harness::fmu::Fmu;
+use harness::master::{End, Master, RunOptions};
+use harness::package::{self, PackageOptions};
+use harness::simulate::{self, SimEnd, SimulateOptions};
+use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
+use harness::system::{Literal, System, VarRef};
+use harness::{bench, sweep};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "harness",
+    version,
+    about = "FMI 2.0 co-simulation harness of the two-layer MPC quadcopter study",
+    long_about = "FMI 2.0 co-simulation harness of the two-layer MPC quadcopter study.\n\n\
+        Without a command: package the FMUs if missing or stale, run SPEC §7 scenarios 1 and 2 \
+        through them (mpc, mpc_dob, pid, lqr with the default tuning, mpc with the paper tuning), \
+        print the comparison with the paper's Table 3 and write results/ (CSV per run, \
+        summary.json, figures)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+    /// No progress bars or notes (errors are still printed).
+    #[arg(long, short, global = true)]
+    quiet: bool,
+    /// Folder with QuadController.fmu and Quadcopter.fmu (default: target/fmu of the
+    /// workspace, packaged first when missing or stale).
+    #[arg(long, global = true, value_name = "DIR")]
+    fmu_dir: Option<PathBuf>,
+    /// Output folder of the default study.
+    #[arg(long, default_value = "results", value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Run the study through the FMUs: a table (or JSON lines) of the SPEC §7 metrics.
+    Study(StudyArgs),
+    /// Simulate one FMU alone, like `fmpy simulate`; CSV to --output or stdout.
+    Simulate(SimulateArgs),
+    /// Run a system of coupled FMUs from a TOML file; CSV to --output or stdout.
+    Run(RunArgs),
+    /// Model info, capabilities, default experiment and variables of an FMU.
+    Info {
+        /// The .fmu file.
+        fmu: PathBuf,
+    },
+    /// Monte Carlo over wind and model mismatch, on all cores.
+    Sweep(SweepArgs),
+    /// Build the two FMUs in release and write target/fmu/*.fmu.
+    Package {
+        /// Fail if the win64 cross toolchain is missing instead of packaging linux64 only.
+        #[arg(long)]
+        require_win64: bool,
+        /// Show cargo's output.
+        #[arg(long)]
+        verbose: bool,
+    },
+    /// The master's overhead per step: harness vs raw fmi2 calls vs fmpy, on the study system.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct StudyArgs {
+    /// 1 (drag) or 2 (drag + gust); both if omitted.
+    #[arg(long)]
+    scenario: Option<u32>,
+    /// mpc, mpc_dob, pid or lqr; all if omitted.
+    #[arg(long)]
+    controller: Option<String>,
+    /// default or paper.
+    #[arg(long, default_value = "default")]
+    tuning: String,
+    /// One JSON object per line (the fields of `closed_loop --json`) instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the CSVs, summary.json and figures into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct SimulateArgs {
+    /// The .fmu file.
+    fmu: PathBuf,
+    /// Start time (s); default: the DefaultExperiment's, else 0.
+    #[arg(long)]
+    start_time: Option<f64>,
+    /// Stop time (s); default: the DefaultExperiment's, else start + 1.
+    #[arg(long)]
+    stop_time: Option<f64>,
+    /// Communication step = output interval (s); default as fmpy: the DefaultExperiment's
+    /// stepSize (doubled while there would be more than 1000 steps).
+    #[arg(long, visible_alias = "output-interval")]
+    step_size: Option<f64>,
+    /// NAME=VALUE, repeatable (also several after one flag); enumerations by item name or number.
+    #[arg(long = "start-value", value_name = "NAME=VALUE", num_args = 1..)]
+    start_values: Vec<String>,
+    /// CSV file (fmpy's format); stdout if omitted.
+    #[arg(long, short)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// The system file (TOML; see harness/src/system.rs).
+    system: PathBuf,
+    /// Override the algorithm: gauss-seidel or jacobi.
+    #[arg(long)]
+    algorithm: Option<String>,
+    /// fmu.NAME=VALUE, repeatable.
+    #[arg(long = "set", value_name = "FMU.NAME=VALUE", num_args = 1..)]
+    set: Vec<String>,
+    /// CSV file (fmpy's format); stdout if omitted.
+    #[arg(long, short)]
+    output: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    /// Number of random draws (each flown by every controller).
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Comma-separated controllers.
+    #[arg(long, default_value = "mpc,mpc_dob,pid,lqr", value_delimiter = ',')]
+    controllers: Vec<String>,
+    #[arg(long, default_value = "default")]
+    tuning: String,
+    /// Length of each run (s).
+    #[arg(long, default_value_t = study::DURATION)]
+    stop_time: f64,
+    /// The per-run CSV.
+    #[arg(long, default_value = "results/sweep.csv")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Comma-separated controllers (lqr is cheap, so the master's share shows).
+    #[arg(long, default_value = "lqr,mpc", value_delimiter = ',')]
+    controllers: Vec<String>,
+    /// Repetitions per figure; the fastest counts.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    #[arg(long, default_value_t = study::DURATION)]
+    stop_time: f64,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match real_main(&cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("harness: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main(cli: &Cli) -> Result<ExitCode, String> {
+    match &cli.command {
+        None => default_study(cli),
+        Some(Cmd::Study(a)) => study_cmd(cli, a),
+        Some(Cmd::Simulate(a)) => simulate_cmd(cli, a),
+        Some(Cmd::Run(a)) => run_cmd(cli, a),
+        Some(Cmd::Info { fmu }) => {
+            let f = Fmu::open(fmu).map_err(|e| e.to_string())?;
+            print!("{}", simulate::info_text(&f));
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Cmd::Sweep(a)) => sweep_cmd(cli, a),
+        Some(Cmd::Package {
+            require_win64,
+            verbose,
+        }) => {
+            let report = package_fmus(cli, *require_win64, *verbose)?;
+            for p in &report.written {
+                println!("{}", p.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Cmd::Bench(a)) => bench_cmd(cli, a),
+    }
+}
+
+// ---- progress -------------------------------------------------------------------------------
+
+fn bar(cli: &Cli, len: u64, what: &str) -> ProgressBar {
+    if cli.quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    b.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    b.set_message(what.to_string());
+    b
+}
+
+fn spinner(cli: &Cli, what: &str) -> ProgressBar {
+    if cli.quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let s = ProgressBar::new_spinner();
+    s.set_message(what.to_string());
+    s.enable_steady_tick(Duration::from_millis(120));
+    s
+}
+
+fn note(cli: &Cli, msg: &str) {
+    if !cli.quiet {
+        eprintln!("harness: {msg}");
+    }
+}
+
+// ---- FMUs -----------------------------------------------------------------------------------
+
+fn package_fmus(
+    cli: &Cli,
+    require_win64: bool,
+    verbose: bool,
+) -> Result<package::PackageReport, String> {
+    let root = package::workspace_root();
+    let sp = spinner(cli, "packaging the FMUs (cargo build --release)");
+    let mut opts = PackageOptions::new(root);
+    opts.require_win64 = require_win64;
+    opts.verbose = verbose;
+    let r = package::package(&opts);
+    sp.finish_and_clear();
+    let r = r.map_err(|e| e.to_string())?;
+    if !r.win64 {
+        note(
+            cli,
+            "the win64 cross toolchain is not installed: packaged linux64 only (scripts/test installs it)",
+        );
+    }
+    Ok(r)
+}
+
+/// The study's FMUs: `--fmu-dir` as given, else target/fmu, packaged first when missing or stale.
+fn study_fmus(cli: &Cli) -> Result<StudyFmus, String> {
+    if let Some(dir) = &cli.fmu_dir {
+        return Ok(StudyFmus::in_dir(dir));
+    }
+    let root = package::workspace_root();
+    if root.join("Cargo.toml").is_file() && package::is_stale(&root).map_err(|e| e.to_string())? {
+        note(
+            cli,
+            "the FMUs are missing or older than their sources: packaging them",
+        );
+        package_fmus(cli, false, false)?;
+    }
+    Ok(StudyFmus::in_dir(&package::fmu_dir(&root)))
+}
+
+// ---- study ----------------------------------------------------------------------------------
+
+type RunResult = Result<StudyRun, Box<StudyFailure>>;
+
+/// Runs the specs on all cores, each worker with its own opened FMUs.
+fn run_specs(
+    cli: &Cli,
+    fmus: &StudyFmus,
+    specs: &[RunSpec],
+    stop: f64,
+) -> Result<Vec<RunResult>, String> {
+    let system = study::system(fmus, stop);
+    // One clear error for a broken FMU, before any worker opens its own copies.
+    drop(Master::new(&system).map_err(|e| e.to_string())?);
+    let steps = system.steps();
+    let pb = bar(cli, (specs.len() * steps) as u64, "study");
+    let tick = |_: usize, _: usize| pb.inc(1);
+    let results: Vec<RunResult> = specs
+        .par_iter()
+        .map_init(
+            || Master::new(&system).map_err(|e| e.to_string()),
+            |m, spec| match m {
+                Ok(m) => study::run(m, spec, &[], Some(&tick)),
+                Err(e) => Err(Box::new(StudyFailure {
+                    spec: spec.clone(),
+                    error: e.clone(),
+                    table: Default::default(),
+                })),
+            },
+        )
+        .collect();
+    pb.finish_and_clear();
+    Ok(results)
+}
+
+fn specs_for(
+    scenario: Option<u32>,
+    controller: Option<&str>,
+    tuning: &str,
+) -> Result<Vec<RunSpec>, String> {
+    let scenarios: Vec<u32> = scenario.map_or(study::SCENARIOS.to_vec(), |s| vec![s]);
+    let controllers: Vec<&str> = controller.map_or(study::CONTROLLERS.to_vec(), |c| vec![c]);
+    let mut specs = Vec::new();
+    for sc in scenarios {
+        for c in &controllers {
+            specs.push(RunSpec::new(sc, c, tuning).map_err(|e| e.to_string())?);
+        }
+    }
+    Ok(specs)
+}
+
+/// Splits the results, writes the CSV of every failed run's rows into `out`, returns the errors.
+fn split(results: Vec<RunResult>, out: Option<&Path>) -> (Vec<StudyRun>, Vec<String>) {
+    let mut ok = Vec::new();
+    let mut errors = Vec::new();
+    for r in results {
+        match r {
+            Ok(run) => ok.push(run),
+            Err(f) => {
+                let mut msg = f.to_string();
+                if let Some(dir) = out {
+                    let p = dir.join(format!("{}.csv", f.spec.label()));
+                    match f.table.write_csv(&p) {
+                        Ok(()) => msg.push_str(&format!(
+                            " ({} rows before the failure written to {})",
+                            f.table.rows.len(),
+                            p.display()
+                        )),
+                        Err(e) => msg.push_str(&format!(" (and writing its rows failed: {e})")),
+                    }
+                }
+                errors.push(msg);
+            }
+        }
+    }
+    (ok, errors)
+}
+
+fn finish_study(
+    cli: &Cli,
+    runs: &[StudyRun],
+    errors: &[String],
+    out: Option<&Path>,
+    json: bool,
+) -> Result<ExitCode, String> {
+    if json {
+        let mut stdout = std::io::stdout().lock();
+        for r in runs {
+            writeln!(stdout, "{}", study::json_line(r)).map_err(|e| e.to_string())?;
+        }
+    } else {
+        print!("{}", study::comparison_table(runs));
+    }
+    if let Some(dir) = out {
+        let sp = spinner(cli, "writing results (CSV, summary.json, figures)");
+        let written = study::write_results(dir, runs);
+        sp.finish_and_clear();
+        let written = written?;
+        note(
+            cli,
+            &format!("wrote {} files to {}", written.len(), dir.display()),
+        );
+    }
+    for e in errors {
+        eprintln!("harness: error: {e}");
+    }
+    Ok(if errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn default_study(cli: &Cli) -> Result<ExitCode, String> {
+    let fmus = study_fmus(cli)?;
+    let mut specs = specs_for(None, None, "default")?;
+    for sc in study::SCENARIOS {
+        specs.push(RunSpec::new(sc, "mpc", "paper").map_err(|e| e.to_string())?);
+    }
+    specs.sort_by_key(|s| s.scenario);
+    let results = run_specs(cli, &fmus, &specs, study::DURATION)?;
+    std::fs::create_dir_all(&cli.out).map_err(|e| format!("{}: {e}", cli.out.display()))?;
+    let (runs, errors) = split(results, Some(&cli.out));
+    finish_study(cli, &runs, &errors, Some(&cli.out), false)
+}
+
+fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
+    let specs = specs_for(a.scenario, a.controller.as_deref(), &a.tuning)?;
+    let fmus = study_fmus(cli)?;
+    let results = run_specs(cli, &fmus, &specs, study::DURATION)?;
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let (runs, errors) = split(results, a.out.as_deref());
+    finish_study(cli, &runs, &errors, a.out.as_deref(), a.json)
+}
+
+// ---- simulate / run / info ------------------------------------------------------------------
+
+fn name_value(s: &str) -> Result<(String, Literal), String> {
+    let (n, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("\"{s}\" is not NAME=VALUE"))?;
+    Ok((n.trim().to_string(), Literal::Text(v.trim().to_string())))
+}
+
+fn write_table(table: &harness::table::Table, output: Option<&Path>) -> Result<(), String> {
+    match output {
+        Some(p) => table.write_csv(p),
+        None => table
+            .write_csv_to(std::io::stdout().lock())
+            .map_err(|e| format!("stdout: {e}")),
+    }
+}
+
+fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
+    let fmu = Fmu::open(&a.fmu).map_err(|e| e.to_string())?;
+    let opts = SimulateOptions {
+        start: a.start_time,
+        stop: a.stop_time,
+        interval: a.step_size,
+        start_values: a
+            .start_values
+            .iter()
+            .map(|s| name_value(s))
+            .collect::<Result<_, _>>()?,
+    };
+    let pb = bar(cli, 1, "simulate");
+    let progress = |done: usize, total: usize| {
+        pb.set_length(total as u64);
+        pb.set_position(done as u64);
+    };
+    let res = simulate::simulate(&fmu, &opts, Some(&progress));
+    pb.finish_and_clear();
+    match res {
+        Ok(sim) => {
+            write_table(&sim.table, a.output.as_deref())?;
+            if let SimEnd::Discarded {
+                at,
+                last_successful_time,
+                terminated,
+            } = sim.end
+            {
+                note(
+                    cli,
+                    &format!(
+                        "{}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}); stopped at the last successful time {last_successful_time} s",
+                        fmu.model_name()
+                    ),
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(f) => {
+            let written = write_table(&f.table, a.output.as_deref());
+            Err(match (written, &a.output) {
+                (Ok(()), Some(p)) => format!(
+                    "{} ({} rows before the failure written to {})",
+                    f,
+                    f.table.rows.len(),
+                    p.display()
+                ),
+                (Ok(()), None) => f.to_string(),
+                (Err(e), _) => format!("{f} (and writing its rows failed: {e})"),
+            })
+        }
+    }
+}
+
+fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
+    let mut system = System::from_toml_file(&a.system).map_err(|e| e.to_string())?;
+    if let Some(alg) = &a.algorithm {
+        system.algorithm = alg.parse()?;
+    }
+    let mut overrides = Vec::new();
+    for s in &a.set {
+        let (n, v) = name_value(s)?;
+        overrides.push((VarRef::parse(&n)?, v));
+    }
+    let master = Master::new(&system).map_err(|e| e.to_string())?;
+    let pb = bar(cli, system.steps() as u64, "run");
+    let progress = |done: usize, _: usize| pb.set_position(done as u64);
+    let res = master.run(&RunOptions {
+        overrides: &overrides,
+        progress: Some(&progress),
+        ..RunOptions::default()
+    });
+    pb.finish_and_clear();
+    match res {
+        Ok(out) => {
+            write_table(&out.table, a.output.as_deref())?;
+            if let End::Discarded {
+                unit,
+                at,
+                last_successful_time,
+                terminated,
+            } = out.end
+            {
+                note(
+                    cli,
+                    &format!(
+                        "{unit}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}, last successful time {last_successful_time} s): stopped after {} rows",
+                        out.table.rows.len()
+                    ),
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(f) => {
+            let written = write_table(&f.table, a.output.as_deref());
+            Err(match (written, &a.output) {
+                (Ok(()), Some(p)) => format!(
+                    "{} ({} rows before the failure written to {})",
+                    f,
+                    f.table.rows.len(),
+                    p.display()
+                ),
+                (Ok(()), None) => f.to_string(),
+                (Err(e), _) => format!("{f} (and writing its rows failed: {e})"),
+            })
+        }
+    }
+}
+
+// ---- sweep / bench --------------------------------------------------------------------------
+
+fn sweep_cmd(cli: &Cli, a: &SweepArgs) -> Result<ExitCode, String> {
+    let fmus = study_fmus(cli)?;
+    let opts = sweep::SweepOptions {
+        runs: a.runs,
+        seed: a.seed,
+        controllers: a.controllers.iter().map(|c| c.trim().to_string()).collect(),
+        tuning: a.tuning.clone(),
+        stop: a.stop_time,
+    };
+    let pb = bar(cli, (a.runs * opts.controllers.len()) as u64, "sweep");
+    let tick = || pb.inc(1);
+    let rows = sweep::run(&fmus, &opts, Some(&tick));
+    pb.finish_and_clear();
+    let rows = rows?;
+    sweep::write_csv(&a.out, &rows)?;
+    print!("{}", sweep::summary(&rows, &opts.controllers));
+    note(cli, &format!("per-run metrics in {}", a.out.display()));
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bench_cmd(cli: &Cli, a: &BenchArgs) -> Result<ExitCode, String> {
+    let fmus = study_fmus(cli)?;
+    let root = package::workspace_root();
+    let python = root.join(".venv/bin/python");
+    let cosim = root.join("scripts/cosim.py");
+    let opts = bench::BenchOptions {
+        fmus,
+        controllers: a.controllers.iter().map(|c| c.trim().to_string()).collect(),
+        stop: a.stop_time,
+        repeat: a.repeat,
+        python: python.is_file().then_some(python),
+        cosim: cosim.is_file().then_some(cosim),
+    };
+    let sp = spinner(cli, "bench");
+    let results = bench::run(&opts, &|what| sp.set_message(what.to_string()));
+    sp.finish_and_clear();
+    print!("{}", bench::report(&results?, &opts));
+    Ok(ExitCode::SUCCESS)
+}

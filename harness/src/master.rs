@@ -6,7 +6,9 @@
 //! Before the loop every FMU is instantiated, set up (`fmi2SetupExperiment(start, stop)`), given its
 //! parameter/start values the way fmpy applies them (those settable in the instantiated state
 //! before `fmi2EnterInitializationMode`, the rest inside initialization mode) and initialized;
-//! then its outputs are read. No values are exchanged during initialization: the first sweep
+//! then its outputs are read. A start-value binding `a.v -> b.p` ([`System::bindings`]) gives
+//! `b` the value of `a.v` read after `a`'s initialization, applied after `b`'s own values.
+//! No values are exchanged during initialization: the first sweep
 //! sets every connected input before the first step.
 //!
 //! - Gauss-Seidel, in system order: for each FMU, set its connected inputs from the latest
@@ -82,6 +84,8 @@ impl MasterError {
 pub struct RunFailure {
     pub error: Box<MasterError>,
     pub table: Table,
+    /// The values of [`RunOptions::probes`] if the run got past initialization, else empty.
+    pub probes: Vec<Value>,
 }
 
 impl std::fmt::Display for RunFailure {
@@ -264,6 +268,14 @@ pub struct Link {
     pub var_type: VarType,
 }
 
+#[derive(Clone, Debug)]
+struct Binding {
+    src: usize,
+    src_var: String,
+    dst_vr: u32,
+    phase: Phase,
+}
+
 struct Unit {
     name: String,
     fmu: Fmu,
@@ -281,6 +293,8 @@ pub struct Master {
     system: System,
     units: Vec<Unit>,
     links: Vec<Link>,
+    /// Per destination FMU: (source FMU, source variable, destination vr, phase).
+    bindings: Vec<Vec<Binding>>,
     names: Vec<String>,
     kinds: Vec<ColumnKind>,
 }
@@ -302,7 +316,7 @@ fn describe(v: &ScalarVariable) -> String {
         VariableKind::Enumeration(e) => format!("Enumeration {}", e.declared_type),
         k => k.type_name().to_string(),
     };
-    format!("{} {kind}", v.causality)
+    format!("{kind} ({})", v.causality)
 }
 
 /// Whether a connection may join these two declarations: the same base type (and, for
@@ -448,21 +462,21 @@ impl Master {
             let (di, dv) = lookup(&conn.to)?;
             if sv.causality != Causality::Output {
                 return Err(err(format!(
-                    "the source {} is a {}, not an output",
+                    "the source {} is not an output but {}",
                     conn.from,
                     describe(sv)
                 )));
             }
             if dv.causality != Causality::Input {
                 return Err(err(format!(
-                    "the destination {} is a {}, not an input",
+                    "the destination {} is not an input but {}",
                     conn.to,
                     describe(dv)
                 )));
             }
             if !same_type(&sv.kind, &dv.kind) {
                 return Err(err(format!(
-                    "type mismatch: {} is a {} but {} is a {}",
+                    "type mismatch: {} is {} but {} is {}",
                     conn.from,
                     describe(sv),
                     conn.to,
@@ -510,6 +524,49 @@ impl Master {
             });
         }
 
+        let mut bindings = vec![Vec::new(); units.len()];
+        for b in &system.bindings {
+            let err = |why: String| MasterError::Connection {
+                connection: format!("(binding) {b}"),
+                why,
+            };
+            let find = |end: &VarRef| -> Result<(usize, &ScalarVariable), MasterError> {
+                let i = index[end.fmu.as_str()];
+                let md = units[i].fmu.model_description();
+                md.variable(&end.var).map(|v| (i, v)).ok_or_else(|| {
+                    err(format!(
+                        "{} (model {}) has no variable named \"{}\"",
+                        end.fmu, md.model_name, end.var
+                    ))
+                })
+            };
+            let (si, sv) = find(&b.from)?;
+            let (di, dv) = find(&b.to)?;
+            if si >= di {
+                return Err(err(format!(
+                    "{} must come before {} in the system: it is read after its initialization",
+                    b.from.fmu, b.to.fmu
+                )));
+            }
+            if sv.var_type() != dv.var_type() {
+                return Err(err(format!(
+                    "type mismatch: {} is {} but {} is {}",
+                    b.from,
+                    describe(sv),
+                    b.to,
+                    describe(dv)
+                )));
+            }
+            let phase = settable_phase(dv)
+                .ok_or_else(|| err(format!("{} is {} and cannot be set", b.to, describe(dv))))?;
+            bindings[di].push(Binding {
+                src: si,
+                src_var: sv.name.clone(),
+                dst_vr: dv.value_reference,
+                phase,
+            });
+        }
+
         // Columns: per FMU, Real, Integer, Boolean outputs (Strings are not recorded, as in fmpy).
         let mut qualified: Vec<(String, String, ColumnKind)> = Vec::new();
         for u in &units {
@@ -552,6 +609,7 @@ impl Master {
             system: system.clone(),
             units,
             links,
+            bindings,
             names,
             kinds,
         })
@@ -607,8 +665,8 @@ impl Master {
             values[i].retain(|(n, _)| *n != r.var);
             values[i].push((r.var.as_str(), v));
         }
-        let mut instances = Vec::with_capacity(self.units.len());
-        for (u, vals) in self.units.iter().zip(&values) {
+        let mut instances: Vec<Instance> = Vec::with_capacity(self.units.len());
+        for (j, (u, vals)) in self.units.iter().zip(&values).enumerate() {
             let md = u.fmu.model_description();
             let mut typed = Vec::with_capacity(vals.len());
             for (name, lit) in vals {
@@ -633,6 +691,12 @@ impl Master {
                     ),
                 })?;
                 typed.push((v.value_reference, value, phase));
+            }
+            for b in &self.bindings[j] {
+                let value = instances[b.src]
+                    .get_by_name(&b.src_var)
+                    .map_err(MasterError::fmu(&self.units[b.src].name))?;
+                typed.push((b.dst_vr, value, b.phase));
             }
             let init = || -> Result<Instance, FmuError> {
                 let mut inst = u.fmu.instantiate(&u.name, opts.logging)?;
@@ -661,6 +725,12 @@ impl Master {
         let fail = |error: MasterError, table: Table| RunFailure {
             error: Box::new(error),
             table,
+            probes: Vec::new(),
+        };
+        let fail_after = |error: MasterError, table: Table, probes: Vec<Value>| RunFailure {
+            error: Box::new(error),
+            table,
+            probes,
         };
 
         let t_init = Instant::now();
@@ -723,7 +793,7 @@ impl Master {
                         table.rows.push(row);
                     }
                     match stop {
-                        Stop::Error(e) => return Err(fail(e, table)),
+                        Stop::Error(e) => return Err(fail_after(e, table, probes)),
                         Stop::Discard(d) => {
                             end = d;
                             break;
@@ -735,7 +805,7 @@ impl Master {
         stats.sweeps = t_loop.elapsed();
         for (i, u) in self.units.iter().enumerate() {
             if let Err(e) = instances[i].terminate() {
-                return Err(fail(MasterError::fmu(&u.name)(e), table));
+                return Err(fail_after(MasterError::fmu(&u.name)(e), table, probes));
             }
         }
         Ok(RunOutput {

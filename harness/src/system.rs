@@ -9,6 +9,7 @@
 //! algorithm = "gauss-seidel"   # or "jacobi"; default gauss-seidel
 //! connect_by_name = false      # also connect every output to the equally named input of another FMU
 //! connections = ["gain.y -> acc.u", "acc.y -> gain.u"]
+//! bindings = []          # "a.v -> b.p": b's parameter p takes a.v's value after a's initialization
 //!
 //! [[fmu]]                # in Gauss-Seidel order
 //! name = "gain"
@@ -166,6 +167,10 @@ pub struct System {
     pub connections: Vec<Connection>,
     /// Also connect every output to the input of the same name of every other FMU.
     pub connect_by_name: bool,
+    /// Start-value bindings `a.v -> b.p`: once `a` (earlier in the order) is initialized, its
+    /// value `v` is applied as `b`'s parameter/start value `p` (after `b`'s own values), e.g.
+    /// the plant's initial position from the controller's reference at the start time.
+    pub bindings: Vec<Connection>,
     pub start: f64,
     pub stop: f64,
     pub step: f64,
@@ -193,6 +198,8 @@ struct RawSystem {
     connect_by_name: bool,
     #[serde(default)]
     connections: Vec<String>,
+    #[serde(default)]
+    bindings: Vec<String>,
     #[serde(default, rename = "fmu")]
     fmus: Vec<RawFmu>,
 }
@@ -228,6 +235,7 @@ impl System {
             components: Vec::new(),
             connections: Vec::new(),
             connect_by_name: false,
+            bindings: Vec::new(),
             start,
             stop,
             step,
@@ -243,6 +251,14 @@ impl System {
             parameters: Vec::new(),
         });
         self
+    }
+
+    /// Adds a start-value binding (see [`System::bindings`]).
+    pub fn bind(&mut self, from: &str, to: &str) -> Result<&mut Self, SystemError> {
+        let from = VarRef::parse(from).map_err(SystemError::Invalid)?;
+        let to = VarRef::parse(to).map_err(SystemError::Invalid)?;
+        self.bindings.push(Connection::new(from, to));
+        Ok(self)
     }
 
     pub fn connect(&mut self, from: &str, to: &str) -> Result<&mut Self, SystemError> {
@@ -318,6 +334,10 @@ impl System {
             sys.connections
                 .push(Connection::parse(c).map_err(SystemError::Invalid)?);
         }
+        for c in &raw.bindings {
+            sys.bindings
+                .push(Connection::parse(c).map_err(SystemError::Invalid)?);
+        }
         sys.validate()?;
         Ok(sys)
     }
@@ -339,13 +359,18 @@ impl System {
                 return bad(format!("two FMUs are named \"{}\"", c.name));
             }
         }
-        for conn in &self.connections {
-            for end in [&conn.from, &conn.to] {
-                if self.component(&end.fmu).is_none() {
-                    return bad(format!(
-                        "connection {conn}: no FMU named \"{}\" in the system",
-                        end.fmu
-                    ));
+        for (what, list) in [
+            ("connection", &self.connections),
+            ("binding", &self.bindings),
+        ] {
+            for conn in list {
+                for end in [&conn.from, &conn.to] {
+                    if self.component(&end.fmu).is_none() {
+                        return bad(format!(
+                            "{what} {conn}: no FMU named \"{}\" in the system",
+                            end.fmu
+                        ));
+                    }
                 }
             }
         }

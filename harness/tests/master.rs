@@ -162,12 +162,12 @@ fn ill_typed_and_unknown_connections_name_both_ends() {
     let e = connection_error(dir.path(), "gain.y", "acc.n_in");
     assert!(e.contains("gain.y -> acc.n_in"), "{e}");
     assert!(
-        e.contains("type mismatch") && e.contains("Real") && e.contains("Integer"),
+        e.contains("type mismatch: gain.y is Real (output) but acc.n_in is Integer (input)"),
         "{e}"
     );
     let e = connection_error(dir.path(), "gain.k", "acc.u");
     assert!(
-        e.contains("gain.k -> acc.u") && e.contains("parameter Real, not an output"),
+        e.contains("gain.k -> acc.u") && e.contains("not an output but Real (parameter)"),
         "{e}"
     );
     let e = connection_error(dir.path(), "gain.y", "acc.y");
@@ -377,4 +377,29 @@ fn progress_is_reported_after_every_sweep() {
     let a = m.run(&RunOptions::default()).unwrap();
     let b = m.run(&RunOptions::default()).unwrap();
     assert_eq!(a.table, b.table);
+}
+
+#[test]
+fn bindings_pass_initialized_values_on_as_start_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = loop_system(dir.path(), Algorithm::GaussSeidel);
+    // acc starts from gain's initial output 2 u_start = 2 instead of y0 = 1.
+    s.bind("gain.y", "acc.y0").unwrap();
+    let out = Master::new(&s)
+        .unwrap()
+        .run(&RunOptions::default())
+        .unwrap();
+    assert_eq!(col(&out.table, "acc.y")[..3], [2.0, 6.0, 18.0]);
+
+    let mut s = loop_system(dir.path(), Algorithm::GaussSeidel);
+    s.bind("acc.y", "gain.k").unwrap();
+    let e = Master::new(&s).unwrap_err().to_string();
+    assert!(
+        e.contains("acc.y -> gain.k") && e.contains("must come before"),
+        "{e}"
+    );
+    let mut s = loop_system(dir.path(), Algorithm::GaussSeidel);
+    s.bind("gain.y", "acc.clock").unwrap();
+    let e = Master::new(&s).unwrap_err().to_string();
+    assert!(e.contains("cannot be set"), "{e}");
 }

@@ -1,0 +1,645 @@
+//! The SPEC §7 study through the two FMUs: the system `[controller, plant]` coupled by equal
+//! names (plant outputs `x .. r` -> controller inputs, controller outputs `T, tau_*` -> plant
+//! inputs), Gauss-Seidel with the controller first at `h = 0.01 s` over 10 s, the metrics of
+//! `study-metrics` computed from the recorded rows `k = 0..N-1` exactly as the in-process study
+//! (`quad-controller::study`) computes them from its samples.
+//!
+//! What the FMUs are told per run: the controller's `controller` (1 mpc, 2 mpc_dob, 3 pid,
+//! 4 lqr) and `tuning` (1 default, 2 paper), the plant's `wind_model` (scenario 1: 1 none,
+//! scenario 2: 3 gust with the plant's default SPEC §3 gust). The plant starts at rest at the
+//! controller's reference at the start time (binding `controller.x_ref -> plant.x0`, ...).
+//!
+//! Read back after initialization: the enforced bounds (`att_angle_max` .. `dtaup_max`), the
+//! controller's model `model_m * model_g` (hover thrust) and its waypoints (`wp1_x` ..).
+//!
+//! Divergence is handled as in the in-process study: a row whose measured state is non-finite
+//! or whose position error exceeds [`DIVERGED_ERR`], or whose command is non-finite, ends the
+//! samples before it; a plant failure mid-run ends them after the row it failed on; the IAE of
+//! a diverged run adds the last error held to the end.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use study_metrics::{Bounds, Metrics, Sample, Violations};
+
+use crate::figures::{self, PlotBounds, Trace};
+use crate::fmu::Value;
+use crate::master::{End, Master, Progress, RunOptions, RunStats, value_f64};
+use crate::system::{Literal, System, VarRef};
+use crate::table::Table;
+
+pub const CONTROLLERS: [&str; 4] = ["mpc", "mpc_dob", "pid", "lqr"];
+pub const TUNINGS: [&str; 2] = ["default", "paper"];
+pub const SCENARIOS: [u32; 2] = [1, 2];
+/// Scenario length (s) and communication step = controller sample period (s), SPEC §7.
+pub const DURATION: f64 = 10.0;
+pub const STEP: f64 = 0.01;
+/// Position error (m) beyond which a run counts as diverged (as `quad-controller::study`).
+pub const DIVERGED_ERR: f64 = 1e3;
+/// The paper's Table 3: IAE per scenario and compute time per control step (s).
+pub const PAPER_IAE: [f64; 2] = [0.0134, 0.2688];
+pub const PAPER_STEP_TIME: f64 = 0.061;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The printed Table 1 in SI units and radians (the same expressions as `Tuning::paper`).
+pub fn paper_bounds() -> Bounds {
+    Bounds {
+        t_min: 4.5,
+        t_max: 5.5,
+        dt_max: 0.003,
+        angle_att: 5.0 * DEG,
+        dangle_att: 0.1 * DEG,
+        angle_tq: 10.0 * DEG,
+        dangle_tq: 0.15 * DEG,
+        dpsi: 0.1 * DEG,
+        taup: 17.0 * DEG,
+        dtaup: 0.1 * DEG,
+    }
+}
+
+/// The controller parameters holding the enforced bounds, in `Bounds` field order.
+const BOUND_PARAMS: [&str; 10] = [
+    "T_min",
+    "T_max",
+    "dT_max",
+    "att_angle_max",
+    "att_dangle_max",
+    "tq_angle_max",
+    "tq_dangle_max",
+    "tq_dpsi_max",
+    "taup_max",
+    "dtaup_max",
+];
+const MAX_WAYPOINTS: usize = 10;
+
+/// The two FMU files of the study.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StudyFmus {
+    pub controller: PathBuf,
+    pub plant: PathBuf,
+}
+
+impl StudyFmus {
+    /// `QuadController.fmu` and `Quadcopter.fmu` in `dir`.
+    pub fn in_dir(dir: &Path) -> Self {
+        Self {
+            controller: dir.join("QuadController.fmu"),
+            plant: dir.join("Quadcopter.fmu"),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    #[error("study: {0}")]
+    Spec(String),
+    #[error(transparent)]
+    Master(#[from] crate::master::MasterError),
+}
+
+/// One run of the study: scenario, controller and tuning by name.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct RunSpec {
+    pub scenario: u32,
+    pub controller: String,
+    pub tuning: String,
+}
+
+impl RunSpec {
+    pub fn new(scenario: u32, controller: &str, tuning: &str) -> Result<Self, StudyError> {
+        if !SCENARIOS.contains(&scenario) {
+            return Err(StudyError::Spec(format!(
+                "scenario {scenario}: expected 1 or 2"
+            )));
+        }
+        if !CONTROLLERS.contains(&controller) {
+            return Err(StudyError::Spec(format!(
+                "controller {controller}: expected one of {}",
+                CONTROLLERS.join(", ")
+            )));
+        }
+        if !TUNINGS.contains(&tuning) {
+            return Err(StudyError::Spec(format!(
+                "tuning {tuning}: expected default or paper"
+            )));
+        }
+        Ok(Self {
+            scenario,
+            controller: controller.into(),
+            tuning: tuning.into(),
+        })
+    }
+
+    /// `s1_mpc_default`: file names of the run's outputs.
+    pub fn label(&self) -> String {
+        format!("s{}_{}_{}", self.scenario, self.controller, self.tuning)
+    }
+
+    /// The parameter values that select this run.
+    pub fn overrides(&self) -> Vec<(VarRef, Literal)> {
+        let index = |list: &[&str], name: &str| {
+            list.iter()
+                .position(|n| *n == name)
+                .map_or(0, |i| i as i64 + 1)
+        };
+        vec![
+            (
+                VarRef::new("controller", "controller"),
+                Literal::Int(index(&CONTROLLERS, &self.controller)),
+            ),
+            (
+                VarRef::new("controller", "tuning"),
+                Literal::Int(index(&TUNINGS, &self.tuning)),
+            ),
+            (
+                VarRef::new("plant", "wind_model"),
+                Literal::Int(if self.scenario == 2 { 3 } else { 1 }),
+            ),
+        ]
+    }
+}
+
+/// The study system: `[controller, plant]`, connected by name, 0..stop s at [`STEP`].
+pub fn system(fmus: &StudyFmus, stop: f64) -> System {
+    let mut s = System::new(0.0, stop, STEP);
+    s.add_fmu("controller", &fmus.controller)
+        .add_fmu("plant", &fmus.plant);
+    s.connect_by_name = true;
+    for (from, to) in [("x_ref", "x0"), ("y_ref", "y0"), ("z_ref", "z0")] {
+        s.bindings.push(crate::system::Connection::new(
+            VarRef::new("controller", from),
+            VarRef::new("plant", to),
+        ));
+    }
+    s
+}
+
+fn probes() -> Vec<VarRef> {
+    let mut p: Vec<VarRef> = BOUND_PARAMS
+        .iter()
+        .map(|n| VarRef::new("controller", *n))
+        .collect();
+    for n in ["model_m", "model_g", "n_waypoints"] {
+        p.push(VarRef::new("controller", n));
+    }
+    for i in 1..=MAX_WAYPOINTS {
+        for a in ["x", "y", "z"] {
+            p.push(VarRef::new("controller", format!("wp{i}_{a}")));
+        }
+    }
+    p
+}
+
+/// Where (s) and why a run's samples ended early.
+pub type EarlyEnd = Option<(f64, String)>;
+
+/// One finished run.
+#[derive(Clone, Debug)]
+pub struct StudyRun {
+    pub spec: RunSpec,
+    pub table: Table,
+    pub metrics: Metrics,
+    pub enforced: Bounds,
+    /// Per-bound detail of the violations against the enforced and the printed bounds.
+    pub violations: Violations,
+    pub violations_paper: Violations,
+    pub hover_thrust: f64,
+    pub waypoints: Vec<[f64; 3]>,
+    /// `Some((t, why))` when the run ended early (see the module docs).
+    pub diverged: EarlyEnd,
+    pub stats: RunStats,
+}
+
+/// A run that could not be evaluated; `table` holds the rows recorded before the failure.
+#[derive(Debug)]
+pub struct StudyFailure {
+    pub spec: RunSpec,
+    pub error: String,
+    pub table: Table,
+}
+
+impl std::fmt::Display for StudyFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "scenario {} {} ({}): {}",
+            self.spec.scenario, self.spec.controller, self.spec.tuning, self.error
+        )
+    }
+}
+
+impl std::error::Error for StudyFailure {}
+
+struct Columns {
+    state: [usize; 12],
+    pos_ref: [usize; 3],
+    cmd: [usize; 4],
+    star: [usize; 2],
+    tau_prime: [usize; 3],
+    step_time: usize,
+    status: [usize; 2],
+}
+
+impl Columns {
+    fn of(t: &Table) -> Result<Self, String> {
+        let c = |n: &str| {
+            t.index(n)
+                .ok_or_else(|| format!("the recording has no column '{n}'"))
+        };
+        let many = |names: &[&str]| names.iter().map(|n| c(n)).collect::<Result<Vec<_>, _>>();
+        let state = many(&[
+            "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+        ])?;
+        Ok(Self {
+            state: state.try_into().expect("12 names"),
+            pos_ref: many(&["x_ref", "y_ref", "z_ref"])?.try_into().expect("3"),
+            cmd: many(&["T", "tau_phi", "tau_theta", "tau_psi"])?
+                .try_into()
+                .expect("4"),
+            star: many(&["phi_star", "theta_star"])?.try_into().expect("2"),
+            tau_prime: many(&["tau_prime_phi", "tau_prime_theta", "tau_prime_psi"])?
+                .try_into()
+                .expect("3"),
+            step_time: c("step_time")?,
+            status: many(&["att_status", "tq_status"])?.try_into().expect("2"),
+        })
+    }
+}
+
+fn pos_err(s: &Sample) -> f64 {
+    (0..3)
+        .map(|i| (s.pos[i] - s.pos_ref[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The samples of the recorded rows, with the in-process study's divergence rules; the second
+/// value is where and why they stopped early.
+pub fn samples_of(t: &Table) -> Result<(Vec<Sample>, EarlyEnd), String> {
+    let c = Columns::of(t)?;
+    let mut out = Vec::with_capacity(t.rows.len());
+    for row in &t.rows {
+        let time = row[0];
+        let g = |i: usize| row[i];
+        let pos = c.pos_ref.map(|_| 0.0);
+        let mut s = Sample {
+            t: time,
+            pos,
+            pos_ref: c.pos_ref.map(g),
+            eta: [g(c.state[6]), g(c.state[7]), g(c.state[8])],
+            thrust: g(c.cmd[0]),
+            tau: [g(c.cmd[1]), g(c.cmd[2]), g(c.cmd[3])],
+            phi_star: g(c.star[0]),
+            theta_star: g(c.star[1]),
+            tau_prime: Some(c.tau_prime.map(g)),
+            step_time: g(c.step_time),
+            solver_failed: g(c.status[0]) == 2.0 || g(c.status[1]) == 2.0,
+        };
+        s.pos = [g(c.state[0]), g(c.state[1]), g(c.state[2])];
+        let err = pos_err(&s);
+        if !c.state.iter().all(|i| row[*i].is_finite()) || err.is_nan() || err > DIVERGED_ERR {
+            return Ok((
+                out,
+                Some((
+                    time,
+                    format!("state non-finite or position error {err:.3e} m"),
+                )),
+            ));
+        }
+        if !(s.thrust.is_finite() && s.tau.iter().all(|v| v.is_finite())) {
+            return Ok((out, Some((time, "non-finite command".into()))));
+        }
+        out.push(s);
+    }
+    Ok((out, None))
+}
+
+fn f64_probe(v: &Value, name: &str) -> Result<f64, String> {
+    value_f64(v).ok_or_else(|| format!("controller parameter {name} is not numeric"))
+}
+
+/// Runs `spec` on `master` (built from [`system`]), with `extra` values after the spec's own.
+pub fn run(
+    master: &Master,
+    spec: &RunSpec,
+    extra: &[(VarRef, Literal)],
+    progress: Option<Progress>,
+) -> Result<StudyRun, Box<StudyFailure>> {
+    let mut overrides = spec.overrides();
+    overrides.extend_from_slice(extra);
+    let probes = probes();
+    let fail = |error: String, table: Table| {
+        Box::new(StudyFailure {
+            spec: spec.clone(),
+            error,
+            table,
+        })
+    };
+    let opts = RunOptions {
+        overrides: &overrides,
+        probes: &probes,
+        progress,
+        logging: false,
+    };
+    // A plant failure mid-run ends the run like a divergence (the in-process study's
+    // "plant: ..."); a controller failure is an error.
+    let (table, values, stats, plant_stop) = match master.run(&opts) {
+        Ok(out) => {
+            let stop = match &out.end {
+                End::Completed => None,
+                End::Discarded {
+                    unit,
+                    at,
+                    last_successful_time,
+                    ..
+                } => {
+                    let why = format!(
+                        "{unit}: fmi2DoStep returned fmi2Discard at t = {at} s (last successful time {last_successful_time} s)"
+                    );
+                    if unit != "plant" {
+                        return Err(fail(why, out.table));
+                    }
+                    Some(why)
+                }
+            };
+            (out.table, out.probes, out.stats, stop)
+        }
+        Err(f) => {
+            let plant_failed = matches!(&*f.error, crate::master::MasterError::Fmu { unit, .. } if unit == "plant");
+            if !plant_failed || f.table.rows.is_empty() {
+                return Err(fail(f.error.to_string(), f.table));
+            }
+            (
+                f.table,
+                f.probes,
+                RunStats::default(),
+                Some(f.error.to_string()),
+            )
+        }
+    };
+    if values.len() != probes.len() {
+        // The run failed before the probes were read.
+        return Err(fail(
+            plant_stop.unwrap_or_else(|| "no parameters were read".into()),
+            table,
+        ));
+    }
+    let num = |i: usize| f64_probe(&values[i], &probes[i].var);
+    let res = (|| -> Result<_, String> {
+        let b: Vec<f64> = (0..BOUND_PARAMS.len()).map(num).collect::<Result<_, _>>()?;
+        let enforced = Bounds {
+            t_min: b[0],
+            t_max: b[1],
+            dt_max: b[2],
+            angle_att: b[3],
+            dangle_att: b[4],
+            angle_tq: b[5],
+            dangle_tq: b[6],
+            dpsi: b[7],
+            taup: b[8],
+            dtaup: b[9],
+        };
+        let base = BOUND_PARAMS.len();
+        let hover = num(base)? * num(base + 1)?;
+        let n_wp = (num(base + 2)? as usize).min(MAX_WAYPOINTS);
+        let waypoints = (0..n_wp)
+            .map(|i| {
+                let k = base + 3 + 3 * i;
+                Ok([num(k)?, num(k + 1)?, num(k + 2)?])
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        Ok((enforced, hover, waypoints))
+    })();
+    let (enforced, hover, waypoints) = match res {
+        Ok(v) => v,
+        Err(e) => return Err(fail(e, table)),
+    };
+    let (samples, mut diverged) = match samples_of(&table) {
+        Ok(v) => v,
+        Err(e) => return Err(fail(e, table)),
+    };
+    if diverged.is_none()
+        && let Some(why) = plant_stop
+    {
+        let t = table.rows.last().map_or(0.0, |r| r[0]);
+        diverged = Some((t, why));
+    }
+    let dt = master.system().step;
+    let n_steps = master.system().steps();
+    let paper = paper_bounds();
+    let mut metrics = study_metrics::compute(&samples, dt, hover, &enforced, &paper);
+    if diverged.is_some() {
+        let last = samples.last().map_or(0.0, pos_err);
+        metrics.iae += n_steps.saturating_sub(samples.len()) as f64 * dt * last;
+    }
+    Ok(StudyRun {
+        spec: spec.clone(),
+        violations: study_metrics::violations(&samples, &enforced, hover),
+        violations_paper: study_metrics::violations(&samples, &paper, hover),
+        table,
+        metrics,
+        enforced,
+        hover_thrust: hover,
+        waypoints,
+        diverged,
+        stats,
+    })
+}
+
+/// The JSON line of a run: exactly the fields of `closed_loop --json`, in its order.
+pub fn json_line(r: &StudyRun) -> String {
+    let m = &r.metrics;
+    serde_json::json!({
+        "scenario": r.spec.scenario,
+        "controller": r.spec.controller,
+        "tuning": r.spec.tuning,
+        "iae": m.iae,
+        "rmse": m.rmse,
+        "max_err": m.max_err,
+        "violations": m.violations,
+        "violations_paper": m.violations_paper,
+        "worst_violation": m.worst_violation,
+        "effort": m.effort,
+        "step_us_p50": m.step_us_p50,
+        "step_us_p99": m.step_us_p99,
+        "step_us_max": m.step_us_max,
+        "solver_failures": m.solver_failures,
+    })
+    .to_string()
+}
+
+fn per_bound(v: &Violations) -> serde_json::Value {
+    let mut map = serde_json::Map::new();
+    for (name, c) in &v.per_bound {
+        map.insert(
+            name.clone(),
+            serde_json::json!({ "count": c.count, "worst": c.worst }),
+        );
+    }
+    serde_json::Value::Object(map)
+}
+
+/// Everything about a run for `summary.json`.
+pub fn summary_value(r: &StudyRun) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&json_line(r)).expect("json_line writes valid JSON");
+    let obj = v.as_object_mut().expect("an object");
+    obj.insert(
+        "diverged".into(),
+        match &r.diverged {
+            Some((t, why)) => serde_json::json!({ "t": t, "why": why }),
+            None => serde_json::Value::Null,
+        },
+    );
+    obj.insert("violations_per_bound".into(), per_bound(&r.violations));
+    obj.insert(
+        "violations_paper_per_bound".into(),
+        per_bound(&r.violations_paper),
+    );
+    obj.insert(
+        "enforced_bounds".into(),
+        serde_json::to_value(r.enforced).expect("plain numbers"),
+    );
+    obj.insert("hover_thrust".into(), r.hover_thrust.into());
+    obj.insert("samples".into(), r.table.rows.len().into());
+    let steps = r.stats.steps.max(1) as f64;
+    obj.insert(
+        "master".into(),
+        serde_json::json!({
+            "init_ms": r.stats.init.as_secs_f64() * 1e3,
+            "loop_us_per_step": r.stats.sweeps.as_secs_f64() * 1e6 / steps,
+            "controller_do_step_us_per_step": r.stats.do_step.first().map_or(0.0, |d| d.as_secs_f64() * 1e6 / steps),
+            "plant_do_step_us_per_step": r.stats.do_step.get(1).map_or(0.0, |d| d.as_secs_f64() * 1e6 / steps),
+            "overhead_us_per_step": r.stats.overhead().as_secs_f64() * 1e6 / steps,
+        }),
+    );
+    v
+}
+
+/// The comparison table, with the paper's Table 3 beside it.
+pub fn comparison_table(runs: &[StudyRun]) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "Through the FMUs (harness, Gauss-Seidel, h = {STEP} s). Paper, Table 3: IAE {} (scenario 1), {} (scenario 2); {:.0} ms per step (MATLAB/YALMIP, i7-3770).\n",
+        PAPER_IAE[0],
+        PAPER_IAE[1],
+        PAPER_STEP_TIME * 1e3
+    ));
+    s.push_str(&format!(
+        "{:<3} {:<8} {:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>5}  {}\n",
+        "sc", "ctrl", "tuning", "IAE", "paper", "RMSE", "max err", "viol", "v.pap", "worst",
+        "effort", "p50 us", "p99 us", "max us", "paper us", "fail", "note"
+    ));
+    for r in runs {
+        let m = &r.metrics;
+        let paper = PAPER_IAE[(r.spec.scenario as usize).saturating_sub(1).min(1)];
+        let note = r
+            .diverged
+            .as_ref()
+            .map(|(t, w)| format!("diverged at {t:.2} s: {w}"))
+            .unwrap_or_default();
+        s.push_str(&format!(
+            "{:<3} {:<8} {:<8} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>6} {:>6} {:>9.2e} {:>9.3} {:>8.0} {:>8.0} {:>9.0} {:>9.0} {:>5}  {}\n",
+            r.spec.scenario,
+            r.spec.controller,
+            r.spec.tuning,
+            m.iae,
+            paper,
+            m.rmse,
+            m.max_err,
+            m.violations,
+            m.violations_paper,
+            m.worst_violation,
+            m.effort,
+            m.step_us_p50,
+            m.step_us_p99,
+            m.step_us_max,
+            PAPER_STEP_TIME * 1e6,
+            m.solver_failures,
+            note
+        ));
+    }
+    s
+}
+
+fn plot_bounds(b: &Bounds) -> PlotBounds {
+    PlotBounds {
+        angle_att: b.angle_att,
+        angle_tq: b.angle_tq,
+        taup: b.taup,
+    }
+}
+
+/// Writes `dir`: one fmpy-format CSV per run (every recorded signal), `summary.json`, and the
+/// figures: Fig. 3 and the error plot per scenario (all runs of the scenario), Fig. 4 and Fig. 5
+/// per run. Returns the files written.
+pub fn write_results(dir: &Path, runs: &[StudyRun]) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut written = Vec::new();
+    for r in runs {
+        let p = dir.join(format!("{}.csv", r.spec.label()));
+        r.table.write_csv(&p)?;
+        written.push(p);
+    }
+    let summary: Vec<serde_json::Value> = runs.iter().map(summary_value).collect();
+    let p = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))?;
+    written.push(p);
+    let label = |r: &StudyRun| {
+        if r.spec.tuning == "default" {
+            r.spec.controller.clone()
+        } else {
+            format!("{} ({})", r.spec.controller, r.spec.tuning)
+        }
+    };
+    let mut scenarios: Vec<u32> = runs.iter().map(|r| r.spec.scenario).collect();
+    scenarios.dedup();
+    scenarios.sort_unstable();
+    scenarios.dedup();
+    for sc in scenarios {
+        let of: Vec<&StudyRun> = runs.iter().filter(|r| r.spec.scenario == sc).collect();
+        let traces: Vec<Trace> = of
+            .iter()
+            .map(|r| Trace {
+                label: label(r),
+                table: &r.table,
+            })
+            .collect();
+        let title = format!("Scenario {sc}");
+        let wp = of.first().map(|r| r.waypoints.clone()).unwrap_or_default();
+        written.push(figures::path_figure(
+            &dir.join(format!("fig3_path_s{sc}.png")),
+            &title,
+            &traces,
+            &wp,
+        )?);
+        written.push(figures::error_figure(
+            &dir.join(format!("error_s{sc}.png")),
+            &title,
+            &traces,
+        )?);
+    }
+    for r in runs {
+        let trace = Trace {
+            label: label(r),
+            table: &r.table,
+        };
+        let title = format!("Scenario {} {}", r.spec.scenario, label(r));
+        let b = plot_bounds(&r.enforced);
+        written.push(figures::attitude_figure(
+            &dir.join(format!("fig4_attitude_{}.png", r.spec.label())),
+            &title,
+            &trace,
+            &b,
+        )?);
+        written.push(figures::tau_prime_figure(
+            &dir.join(format!("fig5_tau_prime_{}.png", r.spec.label())),
+            &title,
+            &trace,
+            &b,
+        )?);
+    }
+    Ok(written)
+}
