@@ -12,7 +12,8 @@
 //! `v+ = e v + dt phi1 w`, `p+ = p + dt phi1 v + dt^2 phi2 w` with `e = exp(D dt)`,
 //! `phi1 = (e - 1)/(D dt)`, `phi2 = (e - 1 - D dt)/(D dt)^2`.
 //!
-//! Condensed QP in the deviations `z_s = u_s - u_ref_s` (3 Np variables):
+//! Condensed QP in the deviations `z_s = u_s - u_ref_s`, restricted by move blocking to knot
+//! values `zeta` with `z = M zeta` (`knot_steps`; `3 K` variables, `K = 13` at `Np = 20`):
 //! `J = sum_{s=1}^{Np-1} |x_s - x_ref_s|^2_Qx + |x_Np - x_ref_Np|^2_Qtx
 //!      + sum_{s=0}^{Np-1} |z_s|^2_Qu + |u_s - u_{s-1}|^2_Qdu` (eq. 7-9; the `s = 0` state term is
 //! a constant), `u_{-1}` the input applied at the previous sample (hover at the start). The
@@ -92,6 +93,16 @@ pub struct AttitudeMpc {
     gcol: Vec<[f64; 2]>,
     hq: Vec<[f64; 2]>,
     svec: Vec<[f64; 3]>,
+    /// Move blocking: the decision variables are the input deviations at the knot steps
+    /// `knots` (first 0, last Np-1); the deviation at any other step is the linear interpolation
+    /// of its two neighbouring knots, `seg[s] = (b, w)`: `z_s = (1 - w) zeta_b + w zeta_{b+1}`.
+    knots: Vec<usize>,
+    seg: Vec<(usize, f64)>,
+    /// The full (unblocked) condensed problem in `z` (dense `3Np x 3Np`, both triangles), its
+    /// gradient, and `P_z M` (`3Np x 3K`), before the reduction `P = M' P_z M`, `q = M' q_z`.
+    pz: Vec<f64>,
+    qz: Vec<f64>,
+    pm: Vec<f64>,
     /// The plan `u_s` (absolute), `s = 0..Np-1`; after a failed solve, the shifted previous one.
     plan: Vec<[f64; 3]>,
     /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
@@ -115,21 +126,48 @@ impl AttitudeMpc {
                 n + 1
             )));
         }
-        let nv = 3 * n;
-        let m = 4 * nv;
-        // Constant constraint matrix: rows per (s, c): box up, box low, rate up, rate low.
-        let mut dense = vec![0.0; m * nv];
+        let nz = 3 * n;
+        let m = 4 * nz;
+        let knots = knot_steps(n);
+        let nk = knots.len();
+        let nv = 3 * nk;
+        let mut seg = vec![(0usize, 0.0f64); n];
+        for (b, w) in knots.windows(2).enumerate() {
+            for (st, sg) in seg.iter_mut().enumerate().take(w[1] + 1).skip(w[0]) {
+                *sg = (b, (st - w[0]) as f64 / (w[1] - w[0]) as f64);
+            }
+        }
+        if n == 1 {
+            seg[0] = (0, 0.0);
+        }
+        // Constant constraint matrix in z: rows per (s, c): box up, box low, rate up, rate low;
+        // then in the knot variables, A = A_z M.
+        let mut dense_z = vec![0.0; m * nz];
         for s in 0..n {
             for c in 0..3 {
                 let j = 3 * s + c;
                 let row = 4 * j;
-                dense[row * nv + j] = 1.0;
-                dense[(row + 1) * nv + j] = -1.0;
-                dense[(row + 2) * nv + j] = 1.0;
-                dense[(row + 3) * nv + j] = -1.0;
+                dense_z[row * nz + j] = 1.0;
+                dense_z[(row + 1) * nz + j] = -1.0;
+                dense_z[(row + 2) * nz + j] = 1.0;
+                dense_z[(row + 3) * nz + j] = -1.0;
                 if s > 0 {
-                    dense[(row + 2) * nv + j - 3] = -1.0;
-                    dense[(row + 3) * nv + j - 3] = 1.0;
+                    dense_z[(row + 2) * nz + j - 3] = -1.0;
+                    dense_z[(row + 3) * nz + j - 3] = 1.0;
+                }
+            }
+        }
+        let mut dense = vec![0.0; m * nv];
+        for row in 0..m {
+            for (st, &(b, w)) in seg.iter().enumerate() {
+                for c in 0..3 {
+                    let v = dense_z[row * nz + 3 * st + c];
+                    if v != 0.0 {
+                        dense[row * nv + 3 * b + c] += (1.0 - w) * v;
+                        if w != 0.0 {
+                            dense[row * nv + 3 * (b + 1) + c] += w * v;
+                        }
+                    }
                 }
             }
         }
@@ -160,6 +198,11 @@ impl AttitudeMpc {
             gcol: vec![[0.0; 2]; n],
             hq: vec![[0.0; 2]; n],
             svec: vec![[0.0; 3]; n + 1],
+            knots,
+            seg,
+            pz: vec![0.0; nz * nz],
+            qz: vec![0.0; nz],
+            pm: vec![0.0; nz * nv],
             plan: vec![hover; n],
             u_prev: hover,
         };
@@ -315,7 +358,9 @@ impl AttitudeMpc {
                         } else if r + 1 == q && c1 == c2 {
                             v -= qdu[c2];
                         }
-                        self.qp.p[upper_index(3 * r + c1, j)] = v;
+                        let i = 3 * r + c1;
+                        self.pz[i * 3 * n + j] = v;
+                        self.pz[j * 3 * n + i] = v;
                     }
                 }
             }
@@ -342,12 +387,57 @@ impl AttitudeMpc {
                 for ax in 0..3 {
                     gq += self.gw[ax][s] * self.bc[s][ax][c];
                 }
-                self.qp.q[j] = gq;
+                self.qz[j] = gq;
                 let row = 4 * j;
                 self.qp.b[row] = umax[c] - self.uref[s][c];
                 self.qp.b[row + 1] = self.uref[s][c] - umin[c];
                 self.qp.b[row + 2] = du[c] - dref;
                 self.qp.b[row + 3] = du[c] + dref;
+            }
+        }
+        self.reduce();
+    }
+
+    /// `P = M' P_z M`, `q = M' q_z` (upper triangle of `P` into the solver's pattern).
+    fn reduce(&mut self) {
+        let nz = 3 * self.n;
+        let nv = 3 * self.knots.len();
+        if nv == nz {
+            for j in 0..nz {
+                for i in 0..=j {
+                    self.qp.p[upper_index(i, j)] = self.pz[i * nz + j];
+                }
+            }
+            self.qp.q.copy_from_slice(&self.qz);
+            return;
+        }
+        self.pm.fill(0.0);
+        for i in 0..nz {
+            for (st, &(b, w)) in self.seg.iter().enumerate() {
+                for c in 0..3 {
+                    let v = self.pz[i * nz + 3 * st + c];
+                    self.pm[i * nv + 3 * b + c] += (1.0 - w) * v;
+                    if w != 0.0 {
+                        self.pm[i * nv + 3 * (b + 1) + c] += w * v;
+                    }
+                }
+            }
+        }
+        self.qp.p.fill(0.0);
+        self.qp.q.fill(0.0);
+        for (st, &(b, w)) in self.seg.iter().enumerate() {
+            for c1 in 0..3 {
+                let zi = 3 * st + c1;
+                for (bb, wb) in [(b, 1.0 - w), (b + 1, w)] {
+                    if wb == 0.0 {
+                        continue;
+                    }
+                    let ki = 3 * bb + c1;
+                    self.qp.q[ki] += wb * self.qz[zi];
+                    for kj in ki..nv {
+                        self.qp.p[upper_index(ki, kj)] += wb * self.pm[zi * nv + kj];
+                    }
+                }
             }
         }
     }
@@ -367,9 +457,13 @@ impl AttitudeMpc {
         if stats.status == SolveStatus::Failed {
             self.plan.copy_within(1.., 0);
         } else {
-            for s in 0..self.n {
+            for (s, &(b, w)) in self.seg.iter().enumerate() {
                 for c in 0..3 {
-                    self.plan[s][c] = self.qp.x[3 * s + c] + self.uref[s][c];
+                    let mut z = (1.0 - w) * self.qp.x[3 * b + c];
+                    if w != 0.0 {
+                        z += w * self.qp.x[3 * (b + 1) + c];
+                    }
+                    self.plan[s][c] = z + self.uref[s][c];
                 }
             }
         }
@@ -414,6 +508,30 @@ impl AttitudeMpc {
             u.copy_from_slice(&s[3 + 3 * k..6 + 3 * k]);
         }
     }
+}
+
+/// Steps carrying a decision variable (move blocking, linear interpolation in between): every
+/// step up to `FREE_STEPS - 1`, which covers the torque layer's `phi*(k+1..=k+8)`, then every
+/// `BLOCK`-th step, always including the last (`Np = 20`: steps 0-8, 11, 14, 17, 19, so 39
+/// variables instead of 60). The interpolated inputs keep the per-step box and rate
+/// constraints exact: they stay rows on every step, not only on the knots. The dense
+/// Hessian's size sets the factorisation cost; measured on scenario 1, the attitude solve
+/// takes about half the time (fastest steps 300 us against 580-660 us on the loaded 2-core
+/// machine) and the closed-loop IAE moves in the 4th digit (README, solver notes).
+pub const FREE_STEPS: usize = 9;
+pub const BLOCK: usize = 3;
+
+fn knot_steps(n: usize) -> Vec<usize> {
+    let mut k: Vec<usize> = (0..n.min(FREE_STEPS)).collect();
+    let mut s = FREE_STEPS - 1 + BLOCK;
+    while s < n - 1 {
+        k.push(s);
+        s += BLOCK;
+    }
+    if *k.last().unwrap_or(&0) != n - 1 {
+        k.push(n - 1);
+    }
+    k
 }
 
 fn identity_upper(n: usize) -> Vec<f64> {
@@ -515,7 +633,7 @@ mod tests {
             j
         };
         let nv = 3 * n;
-        let p_full = |i: usize, j: usize| mpc.qp.p[upper_index(i.min(j), i.max(j))];
+        let p_full = |i: usize, j: usize| mpc.pz[i * nv + j];
         let j0 = cost(&vec![0.0; nv]);
         for trial in 0..3 {
             let z: Vec<f64> = (0..nv)
@@ -528,7 +646,7 @@ mod tests {
                 for j in 0..nv {
                     quad += z[i] * p_full(i, j) * z[j];
                 }
-                quad += 2.0 * mpc.qp.q[i] * z[i];
+                quad += 2.0 * mpc.qz[i] * z[i];
             }
             let direct = cost(&z) - j0;
             assert!(
@@ -536,6 +654,41 @@ mod tests {
                 "trial {trial}: condensed {quad} vs simulated {direct}"
             );
         }
+        // The blocked problem is the restriction z = M zeta of the full one.
+        let nk = 3 * mpc.knots.len();
+        assert!(nk < nv, "Np = {n} is blocked");
+        let zeta: Vec<f64> = (0..nk).map(|k| 0.02 * ((5 * k + 1) as f64).cos()).collect();
+        let z: Vec<f64> = (0..nv)
+            .map(|i| {
+                let (b, w) = mpc.seg[i / 3];
+                let c = i % 3;
+                (1.0 - w) * zeta[3 * b + c]
+                    + if w != 0.0 {
+                        w * zeta[3 * (b + 1) + c]
+                    } else {
+                        0.0
+                    }
+            })
+            .collect();
+        let mut full = 0.0;
+        for i in 0..nv {
+            for j in 0..nv {
+                full += z[i] * p_full(i, j) * z[j];
+            }
+            full += 2.0 * mpc.qz[i] * z[i];
+        }
+        let mut blocked = 0.0;
+        for i in 0..nk {
+            for j in 0..nk {
+                blocked += zeta[i] * mpc.qp.p[upper_index(i.min(j), i.max(j))] * zeta[j];
+            }
+            blocked += 2.0 * mpc.qp.q[i] * zeta[i];
+        }
+        assert!(
+            (full - blocked).abs() <= 1e-9 * full.abs().max(1.0),
+            "blocked {blocked} vs full {full}"
+        );
+        assert!((full - (cost(&z) - j0)).abs() <= 1e-9 * full.abs().max(1.0));
     }
 
     /// The input Jacobian matches central differences of `(T/m) R e3`.
