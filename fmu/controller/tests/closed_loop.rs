@@ -188,3 +188,21 @@ fn save_load_continues_bitwise() {
         assert!(b.load_state(&saved[..saved.len() - 1]).is_err());
     }
 }
+
+/// SPEC §9b: the default tuning's reference is the bound-aware spline (its 26 control points
+/// are chosen so that the spline problem is feasible) and fits every enforced bound.
+#[test]
+fn default_reference_is_bound_aware_and_fits() {
+    let model = QuadParams::default();
+    let tuning = Tuning::default_tuning();
+    let r = reference_for(&tuning, &model, ReferenceConfig::default()).unwrap();
+    assert!(
+        r.config().limits.any(),
+        "fell back to the plain min-snap reference"
+    );
+    assert_eq!(r.config().n_ctrl, tuning.n_ctrl);
+    let report = r.bound_report(tuning.dt);
+    if let Err(e) = report.fits(&study::bounds_of(&tuning)) {
+        panic!("{e}");
+    }
+}
