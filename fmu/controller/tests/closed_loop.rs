@@ -206,3 +206,66 @@ fn default_reference_is_bound_aware_and_fits() {
         panic!("{e}");
     }
 }
+
+/// A run that blows up ends cleanly: the study stops at the first non-finite command, keeps
+/// the samples so far and reports an IAE padded with the last error to the full 10 s.
+#[test]
+fn a_diverging_run_ends_cleanly_with_its_figures() {
+    use quad_controller::{Controller, ControllerError, Diagnostics};
+    use quad_plant::Wrench;
+    struct Faulty(usize);
+    impl Controller for Faulty {
+        fn kind(&self) -> ControllerKind {
+            ControllerKind::Pid
+        }
+        fn step(&mut self, _t: f64, _y: &State) -> (Wrench, Diagnostics) {
+            self.0 += 1;
+            // Hover (slightly too little thrust) for 50 steps, then a NaN command.
+            let thrust = if self.0 > 50 { f64::NAN } else { 4.8 };
+            (
+                Wrench {
+                    thrust,
+                    tau: [0.0; 3],
+                },
+                Diagnostics::default(),
+            )
+        }
+        fn reset(&mut self) {
+            self.0 = 0;
+        }
+        fn save_state(&self) -> Vec<f64> {
+            vec![self.0 as f64]
+        }
+        fn load_state(&mut self, s: &[f64]) -> Result<(), ControllerError> {
+            self.0 = s[0] as usize;
+            Ok(())
+        }
+    }
+    let model = QuadParams::default();
+    let tuning = Tuning::default_tuning();
+    let reference = reference_for(&tuning, &model, ReferenceConfig::default()).unwrap();
+    let r = study::run_with(Scenario::One, &mut Faulty(0), &tuning, &model, &reference).unwrap();
+    let (t, why) = r.diverged.clone().expect("marked diverged");
+    assert!(
+        (t - 0.5).abs() < 1e-9 && why.contains("non-finite"),
+        "{t} {why}"
+    );
+    assert_eq!(r.samples.len(), 50);
+    let last = r.samples.last().unwrap();
+    let last_err = (0..3)
+        .map(|i| (last.pos[i] - last.pos_ref[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let recorded: f64 = r
+        .samples
+        .iter()
+        .map(|s| {
+            0.01 * (0..3)
+                .map(|i| (s.pos[i] - s.pos_ref[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .sum();
+    assert!((r.metrics.iae - (recorded + 950.0 * 0.01 * last_err)).abs() < 1e-12);
+    assert!(r.metrics.iae > recorded);
+}

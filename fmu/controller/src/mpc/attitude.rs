@@ -691,6 +691,46 @@ mod tests {
         assert!((full - (cost(&z) - j0)).abs() <= 1e-9 * full.abs().max(1.0));
     }
 
+    /// A failed solve (non-finite measurement) keeps the shifted previous plan, reports
+    /// `Failed` and applies a finite input within the box and rate bounds.
+    #[test]
+    fn failed_solve_falls_back_to_the_shifted_plan() {
+        use crate::reference::{Reference, ReferenceConfig};
+        let model = QuadParams::default();
+        let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
+        let tun = crate::tuning::Tuning::default_tuning().attitude;
+        let n = tun.np;
+        let dt = 0.01;
+        let refs: Vec<RefSample> = (0..=n)
+            .map(|s| reference.sample(1.0 + s as f64 * dt))
+            .collect();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs).unwrap();
+        let r0 = &refs[0];
+        let x0 = [
+            r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
+        ];
+        assert_ne!(
+            mpc.step(x0, 0.0, &refs, [0.0; 3]).status,
+            SolveStatus::Failed
+        );
+        let plan = mpc.plan().to_vec();
+        let prev = mpc.u_prev();
+        let mut bad = x0;
+        bad[3] = f64::NAN;
+        assert_eq!(
+            mpc.step(bad, 0.0, &refs, [0.0; 3]).status,
+            SolveStatus::Failed
+        );
+        let du = [tun.dt_max, tun.dangle_max, tun.dangle_max];
+        for c in 0..3 {
+            let applied = mpc.plan()[0][c];
+            assert!(applied.is_finite());
+            assert!((applied - prev[c]).abs() <= du[c] * (1.0 + 1e-12));
+            assert_eq!(applied, plan[1][c].clamp(prev[c] - du[c], prev[c] + du[c]));
+        }
+        assert_eq!(&mpc.plan()[1..n - 1], &plan[2..n]);
+    }
+
     /// The input Jacobian matches central differences of `(T/m) R e3`.
     #[test]
     fn input_jacobian_matches_differences() {

@@ -379,4 +379,40 @@ mod tests {
             }
         }
     }
+
+    /// A failed solve (here: non-finite data) keeps the shifted previous plan, reports
+    /// `Failed`, and applies a finite input inside the hard bounds.
+    #[test]
+    fn failed_solve_falls_back_to_the_shifted_plan() {
+        let tun = crate::tuning::Tuning::default_tuning().torque;
+        let n = tun.np;
+        let mut mpc = TorqueMpc::new(&tun, 0.01, 1e4).unwrap();
+        let eta_ref = vec![0.01; n];
+        let rate_ref = vec![0.0; n];
+        let taup_ref = vec![0.0; n];
+        let good = AxisInput {
+            eta0: 0.0,
+            rate0: 0.0,
+            eta_ref: &eta_ref,
+            rate_ref: &rate_ref,
+            taup_ref: &taup_ref,
+        };
+        let (_, st) = mpc.step_axis(0, &good);
+        assert_ne!(st.status, SolveStatus::Failed);
+        let plan: Vec<f64> = mpc.plan(0).to_vec();
+        let prev = mpc.prev()[0];
+        let bad = AxisInput {
+            eta0: f64::NAN,
+            ..good
+        };
+        let (v, st) = mpc.step_axis(0, &bad);
+        assert_eq!(st.status, SolveStatus::Failed);
+        let lo = (-tun.taup_max).max(prev - tun.dtaup_max);
+        let hi = tun.taup_max.min(prev + tun.dtaup_max);
+        assert_eq!(v, plan[1].clamp(lo, hi));
+        assert_eq!(&mpc.plan(0)[1..n - 1], &plan[2..n]);
+        // The next good step solves again.
+        let (_, st) = mpc.step_axis(0, &good);
+        assert_ne!(st.status, SolveStatus::Failed);
+    }
 }
