@@ -106,6 +106,8 @@ impl TwoLayerMpc {
     }
 }
 
+/// The torque layer's figures of one step: the three axis QPs' wall times and iterations
+/// summed, and the worst status (any failed axis makes the layer `Failed`).
 fn merge(stats: [LayerStats; 3]) -> LayerStats {
     let status = if stats.iter().any(|s| s.status == SolveStatus::Failed) {
         SolveStatus::Failed
