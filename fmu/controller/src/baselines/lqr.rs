@@ -31,9 +31,20 @@
 //!
 //! The outer loop is fast because `Qx = 150` against `Qu = 5` prices one centimetre of error
 //! like three degrees of tilt. That is the MPC's own weighting; the LQR keeps it (SPEC §8: same
-//! weights) and lets the bounds clip it: a position error above about 2 cm already asks for more
-//! than the 5 degree tilt bound, and the tilt-rate bound (0.1 degree per step) then shapes the
-//! response.
+//! weights) and lets the bounds clip it.
+//!
+//! **What that costs (measured, `tests/baselines.rs`).** Started on the bound-aware reference,
+//! the LQR tracks best of the baselines (default tuning: IAE 0.0006 in scenario 1, 0.0325 and
+//! 11 mm max error in scenario 2). The gust builds its error slowly, so the angle commands move
+//! smoothly and the attitude tracks them closely. But the inner gain reaches the `tau'` bound
+//! (17 deg/s^2) at an angle *tracking* error of 0.074 degree, which the outer gain asks for at
+//! a position error of 0.25 mm, and the cascade of the two separately optimal layers is itself
+//! barely damped: x axis, sampled, unclipped, its least-damped pair has `zeta = 0.03` near
+//! 10 rad/s (a unit test checks it). So a position error that appears at once, rather than
+//! growing smoothly, saturates the inner loop and excites that mode. From rest at an offset of
+//! 0.5 mm (per horizontal axis, half of it vertically) the clipped loop falls into a growing
+//! oscillation of metres; from 0.2 mm it recovers. The clipped LQR never sees the bounds coming;
+//! an MPC plans against them.
 
 use super::{
     HELD_LEN, Held, OutputLimits, output, saturate_inner_and_ctc, saturate_outer, validate,
@@ -370,5 +381,30 @@ mod tests {
     #[test]
     fn load_state_rejects_bad_input() {
         ts::load_state_rejects_bad_input(make);
+    }
+
+    /// The cascade of the two LQRs (x axis at psi = 0, sampled at `dt`, outputs unclipped) is
+    /// stable but has a nearly undamped pair, the figure the module docs give: each layer is
+    /// optimal for its own model, and together they are not.
+    #[test]
+    fn cascade_has_the_documented_light_damping() {
+        let t = Tuning::default_tuning();
+        let m = QuadParams::default();
+        let c = Lqr::new(&t, &m, ts::reference(&t, &m)).expect("LQR");
+        let k = c.gains();
+        let (ad, bd) = ts::axis_model(m.g, t.dt);
+        // theta_cmd = -(K_tx p + K_tv v), tau' = -K_eta (theta - theta_cmd) - K_rate q.
+        let (k1, k2) = (k.outer[2][0], k.outer[2][3]);
+        let (ka, kr) = (k.inner[1][0], k.inner[1][1]);
+        let f = [-ka * k1, -ka * k2, -ka, -kr];
+        let mut cl = ad.clone();
+        for i in 0..4 {
+            for j in 0..4 {
+                cl[(i, j)] += bd[(i, 0)] * f[j];
+            }
+        }
+        let (zeta, rho) = ts::damping_of(&cl, t.dt);
+        assert!(rho < 1.0, "spectral radius {rho}");
+        assert!(zeta < 0.05, "least damping {zeta}");
     }
 }

@@ -24,38 +24,67 @@
 //! Pole placement on the linear loops the CTC and the flat map produce (`eta_ddot = tau'`,
 //! `xi_ddot = a_d` once the drag is cancelled), with bandwidth separation between the loops:
 //!
-//! | loop | law | gains | closed-loop poles |
+//! | loop | law | gains | poles of the loop alone |
 //! |---|---|---|---|
-//! | attitude (phi, theta, psi) | PD through the CTC, flat `eta_ddot_ref` fed forward | `Kp = 64 s^-2`, `Kd = 12.8 s^-1` | `omega_a = 8 rad/s`, `zeta = 0.8` |
-//! | position (x, y, z) | PID, flat `acc_ref` fed forward | `Kp = 7.6 s^-2`, `Kd = 4.6 s^-1`, `Ki = 4.0 s^-3` | `omega = 2 rad/s`, `zeta = 0.9`, integrator pole `-1 rad/s` |
+//! | attitude (phi, theta, psi) | PD through the CTC, flat `eta_ddot_ref` fed forward | `Kp = 25 s^-2`, `Kd = 10 s^-1` | double pole at `-5 rad/s` (`omega_a = 5`, `zeta = 1`) |
+//! | position (x, y, z) | PID, flat `acc_ref` fed forward | `Kp = 1.7 s^-2`, `Kd = 1.9 s^-1`, `Ki = 0.5 s^-3`, `|Ki I| <= 1 m/s^2` | `omega = 1 rad/s`, `zeta = 0.7`, integrator pole `-0.5 rad/s` |
 //!
-//! Why these numbers:
-//! - **Separation.** The attitude loop is 4x faster than the position loop (`omega_a = 4 omega`,
-//!   a compile-time check in [`pid`]), so the position loop sees the attitude as nearly
-//!   instantaneous. Measured (study, default tuning): at `omega = 3`, `omega_a = 4` (ratio 1.3)
-//!   scenario 1 degrades tenfold (IAE 0.23, max error 0.20 m) and scenario 2 nearly reaches the
-//!   0.5 m limit; at ratio 4 or more the attitude bandwidth hardly matters (`omega_a` = 6, 8, 10
-//!   change the IAE by about 1 %).
-//! - **Damping** 0.9 (position) and 0.8 (attitude): no overshoot worth the name in the linear
-//!   loop, and margin for the lag the saturations add.
-//! - **Position bandwidth.** The gust's drag (about 0.34 m/s^2 per horizontal axis at its peak,
-//!   unknown to the feed-forward) is rejected in proportion to `Kp` and `Ki`: scenario 2 IAE
-//!   0.98 at `omega = 1`, 0.50 at 1.5, 0.20 at 2 (integrator pole at `omega/2`). Going faster
-//!   needs a faster attitude loop, and that loop is already clipped: the torque-layer bound
-//!   `|tau'| <= 17 deg/s^2` is reached by `Kp` alone at an angle error of 0.27 degree, and the
-//!   flat `eta_ddot_ref` itself uses most of it (SPEC §9b). So `omega = 2` with
-//!   `omega_a = 8` is the fastest pair that keeps the 4x separation meaningful.
-//! - **Integrator.** Its pole at `-omega/2` removes the slowly varying part of the gust drag;
-//!   scenario 2 IAE 0.28 with it at `-omega/4`, 0.20 at `-omega/2`.
+//! Why these numbers. The bounds, not the plant, set them: the torque layer's
+//! `|tau'| <= 17 deg/s^2` is the attitude loop's whole authority, and the flat `eta_ddot_ref`
+//! already uses most of it (SPEC §9b).
+//! - **Attitude `omega_a = 5 rad/s`.** `Kp = 25` reaches the `tau'` bound at an angle error of
+//!   0.68 degree. A stiffer loop saturates at smaller errors and then acts like a late-switching
+//!   bang-bang controller: the angle overshoots its command by several degrees, and the position
+//!   loop around it falls into a growing oscillation (`omega_a = 8`: divergence from a 1 m
+//!   offset). A softer one leaves too little separation (`omega_a = 3`: the cascade is nearly
+//!   undamped). Critically damped because the saturated loop overshoots more with less damping.
+//! - **Position `omega = omega_a / 5 = 1 rad/s`, `zeta = 0.7`, integrator pole at
+//!   `omega/2`.** The integrator removes the slowly varying part of the gust's drag in
+//!   scenario 2 (about 0.34 m/s^2 per horizontal axis at its peak), which the feed-forward does
+//!   not know. Its clamp is three times that drag.
+//! - **The cascade.** Separation is not independence: the horizontal cascade (position PID
+//!   around the attitude PD, 5th order per axis) has its least-damped pair at `zeta = 0.32`
+//!   (`-0.60 ± 1.77j` in the continuous approximation; checked in the sampled loop by a unit
+//!   test). With `|Kp_a| <= 25` no choice of the position gains that rejects the gust well does
+//!   much better (the best found was about 0.5, at the price of a 0.41 m error in scenario 2).
+//!
+//! Measured with the in-process study (`study::run_with`, default tuning and its bound-aware
+//! reference; the last column from rest at an offset `(d, -d, -d/2)` m from the reference start,
+//! scenario 1). The test `pid_gain_choice` in `tests/baselines.rs` prints this table:
+//!
+//! | `omega`, `zeta`, `omega_a`, `zeta_a` | cascade damping | scen. 1 IAE | scen. 2 IAE | scen. 2 max err | max err after 7 s from `d = 0.1 / 0.3 / 1` m |
+//! |---|---|---|---|---|---|
+//! | **1, 0.7, 5, 1 (default)** | **0.32** | **0.0077** | **1.109** | **0.263 m** | **0.008 / 0.026 / 0.046 m** |
+//! | 1, 0.7, 3, 1 | 0.02 | 0.0114 | 1.347 | 0.327 m | 0.079 / 0.236 / 0.602 m |
+//! | 1, 0.7, 8, 1 | 0.74 | 0.0073 | 1.026 | 0.245 m | 0.007 / 0.023 / 3.703 m |
+//! | 1, 1, 4, 1 | 0.15 | 0.0063 | 0.849 | 0.221 m | 0.013 / 0.038 / 0.121 m |
+//! | 0.8, 0.7, 5, 1 | 0.50 | 0.0097 | 1.605 | 0.406 m | 0.014 / 0.043 / 0.088 m |
+//! | 1.5, 0.7, 7.5, 1 | 0.32 | 0.0040 | 0.443 | 0.099 m | 3.359 / 1.690 / 2.478 m |
+//! | 2, 0.9, 8, 0.8 | 0.20 | 0.0020 | 0.198 | 0.043 m | 5.090 / 2.283 / 4.271 m |
+//!
+//! The faster pairs track the two scenarios better only because both start exactly on a
+//! reference designed to fit the bounds, so nothing saturates; from a 10 cm offset they
+//! diverge. The default keeps the separation, the damping of each loop, and recovery from a
+//! 1 m offset, at the price of tracking the gust less tightly.
 //!
 //! Anti-windup: conditional integration (an axis's integrator is frozen while the command it
-//! drives is clipped, by magnitude or rate: the tilt for x and y, the thrust for z) plus a clamp
-//! of the integral action to `|Ki I| <= 1 m/s^2` (three times the gust's drag acceleration).
+//! drives is clipped, by magnitude or rate: the tilt for x and y, the thrust for z) plus the
+//! clamp. While the tilt is clipped, the thrust gives priority to the vertical acceleration
+//! (see [`pid`]); without that, a 1 m horizontal offset made the quadcopter climb by metres.
 //!
 //! # LQR gains
 //!
 //! Computed in [`lqr::Lqr::new`] from the DARE ([`crate::riccati`]) on the MPC layers' own
 //! linear models and weights; see [`lqr`] for the models and the resulting gains.
+//!
+//! # Under the `paper` tuning
+//!
+//! Both baselines run, keep every output bound, and lose the trajectory in both scenarios
+//! (measured: PID IAE 114 / 121, max error 62 / 68 m; LQR IAE 335 / 316, max error 95 m). The
+//! printed `tau'` rate bound, 0.1 deg/s^2 per step, lets the angular acceleration change only
+//! 10 deg/s^2 per second, a quarter of what the flat reference itself needs (SPEC §9b), so no
+//! linear loop through it keeps the attitude on its command; the measured angles leave the
+//! torque layer's 10 degree bound at most samples.
 //!
 //! # Safety
 //!
@@ -212,21 +241,14 @@ pub(crate) struct Clipped {
     pub angles: [bool; 2],
 }
 
-/// Saturates the outer stage's raw `(T, phi_d, theta_d)` and stores it in `held`. A non-finite
-/// raw value is replaced by hover thrust / the held angle first.
-pub(crate) fn saturate_outer(
-    raw_t: f64,
+/// Saturates raw angle commands `[phi_d, theta_d]` (non-finite → held angle) into `held`;
+/// returns which were clipped.
+pub(crate) fn saturate_angles(
     raw_angles: [f64; 2],
     held: &mut Held,
     lim: &OutputLimits,
-    hover: f64,
-) -> Clipped {
-    let raw_t = if raw_t.is_finite() { raw_t } else { hover };
-    let (t, ct) = rate_clamp(raw_t, held.thrust, lim.dt_max, lim.t_min, lim.t_max);
-    let mut clipped = Clipped {
-        thrust: ct,
-        angles: [false; 2],
-    };
+) -> [bool; 2] {
+    let mut clipped = [false; 2];
     for (i, &raw) in raw_angles.iter().enumerate() {
         let raw = if raw.is_finite() { raw } else { held.angles[i] };
         let (a, c) = rate_clamp(
@@ -237,10 +259,31 @@ pub(crate) fn saturate_outer(
             lim.angle_max,
         );
         held.angles[i] = a;
-        clipped.angles[i] = c;
+        clipped[i] = c;
     }
+    clipped
+}
+
+/// Saturates a raw thrust (non-finite → hover) into `held`; returns whether it was clipped.
+pub(crate) fn saturate_thrust(raw_t: f64, held: &mut Held, lim: &OutputLimits, hover: f64) -> bool {
+    let raw_t = if raw_t.is_finite() { raw_t } else { hover };
+    let (t, clipped) = rate_clamp(raw_t, held.thrust, lim.dt_max, lim.t_min, lim.t_max);
     held.thrust = t;
     clipped
+}
+
+/// Saturates the outer stage's raw `(T, phi_d, theta_d)` and stores it in `held`. A non-finite
+/// raw value is replaced by hover thrust / the held angle first.
+pub(crate) fn saturate_outer(
+    raw_t: f64,
+    raw_angles: [f64; 2],
+    held: &mut Held,
+    lim: &OutputLimits,
+    hover: f64,
+) -> Clipped {
+    let angles = saturate_angles(raw_angles, held, lim);
+    let thrust = saturate_thrust(raw_t, held, lim, hover);
+    Clipped { thrust, angles }
 }
 
 /// Saturates the inner stage's raw `tau'` (non-finite → 0), stores it in `held`, and returns
@@ -620,5 +663,36 @@ pub(crate) mod test_support {
         }
         assert_eq!(c.save_state(), good);
         c.load_state(&good).expect("good state");
+    }
+
+    /// Closed-loop poles of one horizontal axis of a cascade, linearised about hover (small
+    /// angles, drag slope 0): plant `[p, v, theta, q]` with `p'' = g theta`, `theta'' = tau'`,
+    /// sampled with a zero-order hold at `dt`, plus `extra` controller states; `closed` is the
+    /// closed-loop transition matrix. Returns the continuous-equivalent poles `ln(z)/dt` as
+    /// `(min damping ratio, spectral radius)`.
+    pub fn damping_of(closed: &nalgebra::DMatrix<f64>, dt: f64) -> (f64, f64) {
+        let eig = closed.complex_eigenvalues();
+        let rho = eig.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let zeta = eig
+            .iter()
+            .map(|z| {
+                let s = z.ln() / dt;
+                -s.re / s.norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        (zeta, rho)
+    }
+
+    /// ZOH model of `[p, v, theta, q]` with input `tau'`.
+    pub fn axis_model(g: f64, dt: f64) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+        let ac = nalgebra::DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                0.0, 1.0, 0.0, 0.0, 0.0, 0.0, g, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0,
+            ],
+        );
+        let bc = nalgebra::DMatrix::from_row_slice(4, 1, &[0.0, 0.0, 0.0, 1.0]);
+        crate::riccati::zoh(&ac, &bc, dt)
     }
 }

@@ -12,19 +12,25 @@
 //! `(s + lambda)(s^2 + 2 zeta omega s + omega^2)`: `Kd = lambda + 2 zeta omega`,
 //! `Kp = omega^2 + 2 zeta omega lambda`, `Ki = lambda omega^2`.
 //!
+//! The angles are saturated first. While a tilt is clipped, the flat thrust `m|a|` would turn
+//! the horizontal demand the tilt bound refuses into vertical acceleration; the thrust is then
+//! the one whose vertical component at the clipped angles gives the desired vertical
+//! acceleration, `T = m a_z / (R e3)_z` (vertical priority; equal to `m|a|` when nothing is
+//! clipped). Then `T` is saturated.
+//!
 //! Attitude loop through the CTC (`eta_ddot = tau'`), per axis:
 //! `tau'_i = eta_ddot_ref,i + Kp_a (eta_d,i - eta_i) + Kd_a (eta_dot_ref,i - eta_dot_i)`, with
 //! `eta_d = [phi_d, theta_d, psi_ref]`: the error is `e_ddot + Kd_a e_dot + Kp_a e = 0`,
 //! `Kp_a = omega_a^2`, `Kd_a = 2 zeta_a omega_a`.
 
 use super::{
-    HELD_LEN, Held, OutputLimits, output, saturate_inner_and_ctc, saturate_outer, validate,
-    wrap_angle,
+    Clipped, HELD_LEN, Held, OutputLimits, output, saturate_angles, saturate_inner_and_ctc,
+    saturate_thrust, validate, wrap_angle,
 };
 use crate::controller::{Controller, ControllerError, ControllerKind, Diagnostics};
 use crate::reference::{Reference, flat_thrust_angles};
 use crate::tuning::Tuning;
-use quad_plant::kinematics::eta_dot_from_omega;
+use quad_plant::kinematics::{eta_dot_from_omega, r_e3};
 use quad_plant::{QuadParams, State, Wrench};
 use std::sync::Arc;
 use std::time::Instant;
@@ -42,13 +48,14 @@ pub struct PidGains {
     pub att_kd: [f64; 3],
 }
 
-/// Position poles: `omega = 2 rad/s`, `zeta = 0.9`, integrator pole `lambda = 1 rad/s`.
-const POS_OMEGA: f64 = 2.0;
-const POS_ZETA: f64 = 0.9;
-const POS_LAMBDA: f64 = 1.0;
-/// Attitude poles: `omega_a = 8 rad/s` (4x the position loop), `zeta_a = 0.8`.
-const ATT_OMEGA: f64 = 8.0;
-const ATT_ZETA: f64 = 0.8;
+/// Position poles: `omega = 1 rad/s`, `zeta = 0.7`, integrator pole `lambda = 0.5 rad/s`.
+const POS_OMEGA: f64 = 1.0;
+const POS_ZETA: f64 = 0.7;
+const POS_LAMBDA: f64 = 0.5;
+/// Attitude poles: double pole at `-5 rad/s` (`omega_a = 5 rad/s`, 5x the position loop,
+/// `zeta_a = 1`).
+const ATT_OMEGA: f64 = 5.0;
+const ATT_ZETA: f64 = 1.0;
 
 // Bandwidth separation of the module docs, checked at compile time.
 const _: () = assert!(ATT_OMEGA >= 4.0 * POS_OMEGA);
@@ -151,6 +158,20 @@ impl Pid {
             0.0
         }
     }
+
+    /// Conditional integration (anti-windup): an axis's integrator is frozen while the command it
+    /// drives is clipped (the tilt for x and y, the thrust for z), and `|Ki I|` is clamped to
+    /// `pos_i_max`. A non-finite error leaves the integrator unchanged.
+    fn integrate(&mut self, e: [f64; 3], clipped: Clipped) {
+        let tilt = clipped.angles[0] || clipped.angles[1];
+        let frozen = [tilt, tilt, clipped.thrust];
+        for i in 0..3 {
+            let next = self.integ[i] + e[i] * self.dt;
+            if !frozen[i] && next.is_finite() {
+                self.integ[i] = self.clamp_integ(i, next);
+            }
+        }
+    }
 }
 
 impl Controller for Pid {
@@ -173,28 +194,33 @@ impl Controller for Pid {
                 + g.pos_kd[i] * (r.vel[i] - y.vel[i])
                 + g.pos_ki[i] * self.integ[i]
         });
-        let (t_raw, phi_raw, theta_raw) =
+        let (t_flat, phi_raw, theta_raw) =
             flat_thrust_angles(&self.model, a_d, y.vel, psi_ref, [0.0; 3]);
-        let clipped = saturate_outer(
-            t_raw,
-            [phi_raw, theta_raw],
-            &mut self.held,
-            &self.lim,
-            self.model.hover_thrust(),
-        );
-
-        // Conditional integration: freeze an axis while the command it drives is clipped.
-        let frozen = [
-            clipped.angles[0] || clipped.angles[1],
-            clipped.angles[0] || clipped.angles[1],
-            clipped.thrust,
-        ];
-        for i in 0..3 {
-            let next = self.integ[i] + e[i] * self.dt;
-            if !frozen[i] && next.is_finite() {
-                self.integ[i] = self.clamp_integ(i, next);
+        let clipped_angles = saturate_angles([phi_raw, theta_raw], &mut self.held, &self.lim);
+        // Vertical priority under a clipped tilt: the flat thrust m|a| would spend the part of the
+        // horizontal demand the tilt bound refuses on vertical acceleration instead (a climb of
+        // metres from a 1 m horizontal step). Ask for the thrust whose vertical component at the
+        // clipped angles gives the desired vertical acceleration: `T (R e3)_z = m a_z`, `a` the
+        // flat map's `a_d + g e3 - F_drag(xi_dot)/m`. Unclipped, `R e3 = a/|a|` and this is `m|a|`.
+        let t_raw = if clipped_angles[0] || clipped_angles[1] {
+            let a_z = a_d[2] + self.model.g - self.model.drag_force(y.vel)[2] / self.model.m;
+            let cz = r_e3([self.held.angles[0], self.held.angles[1], psi_ref])[2];
+            if cz > 0.1 {
+                self.model.m * a_z / cz
+            } else {
+                t_flat
             }
-        }
+        } else {
+            t_flat
+        };
+        let clipped_thrust =
+            saturate_thrust(t_raw, &mut self.held, &self.lim, self.model.hover_thrust());
+        let clipped = Clipped {
+            thrust: clipped_thrust,
+            angles: clipped_angles,
+        };
+
+        self.integrate(e, clipped);
 
         // Attitude loop through the CTC.
         let eta_d = [self.held.angles[0], self.held.angles[1], psi_ref];
@@ -318,33 +344,105 @@ mod tests {
         ts::load_state_rejects_bad_input(make);
     }
 
-    /// The integrators stop while the command they drive is clipped and never exceed their
-    /// bound: after a long saturated transient the integral action is within `pos_i_max`.
+    /// Conditional integration: a clipped tilt freezes x and y, a clipped thrust freezes z; an
+    /// unclipped axis integrates `e dt` up to the clamp `|Ki I| <= pos_i_max`; NaN is ignored.
     #[test]
-    fn anti_windup_bounds_the_integrators() {
+    fn anti_windup_freezes_clipped_axes_and_clamps() {
+        let t = Tuning::default_tuning();
+        let m = QuadParams::default();
+        let mut c = Pid::new(&t, &m, ts::reference(&t, &m)).expect("PID");
+        let e = [0.1, -0.2, 0.3];
+        let dt = t.dt;
+        c.integrate(e, Clipped::default());
+        assert_eq!(c.integ, [0.1 * dt, -0.2 * dt, 0.3 * dt]);
+        let before = c.integ;
+        c.integrate(
+            e,
+            Clipped {
+                thrust: false,
+                angles: [false, true],
+            },
+        );
+        assert_eq!(c.integ, [before[0], before[1], before[2] + 0.3 * dt]);
+        let before = c.integ;
+        c.integrate(
+            e,
+            Clipped {
+                thrust: true,
+                angles: [false; 2],
+            },
+        );
+        assert_eq!(
+            c.integ,
+            [before[0] + 0.1 * dt, before[1] - 0.2 * dt, before[2]]
+        );
+        let before = c.integ;
+        c.integrate([f64::NAN, f64::INFINITY, 0.0], Clipped::default());
+        assert_eq!(c.integ, before);
+        for _ in 0..100_000 {
+            c.integrate([10.0, -10.0, 10.0], Clipped::default());
+        }
+        for i in 0..3 {
+            let action = c.gains.pos_ki[i] * c.integ[i];
+            assert!(
+                (action.abs() - c.gains.pos_i_max[i]).abs() < 1e-12,
+                "axis {i}: {action}"
+            );
+        }
+    }
+
+    /// Over a long saturated transient (a 1 m step) the integral action never leaves its clamp.
+    #[test]
+    fn integral_action_stays_bounded_on_a_step() {
         let t = Tuning::default_tuning();
         let m = QuadParams::default();
         let r = ts::reference(&t, &m);
         let mut c = Pid::new(&t, &m, r.clone()).expect("PID");
         let mut p = ts::plant(&m, &r, [1.0, -1.0, -0.5], quad_plant::WindModel::None);
-        let mut worst = [0.0_f64; 3];
         for k in 0..600 {
             let y = *p.state();
             let (w, _) = c.step(k as f64 * t.dt, &y);
             p.step(&w, [0.0; 3], t.dt).expect("plant");
-            for (i, w) in worst.iter_mut().enumerate() {
-                *w = w.max((c.gains.pos_ki[i] * c.integ[i]).abs());
+            for i in 0..3 {
+                let action = (c.gains.pos_ki[i] * c.integ[i]).abs();
+                assert!(
+                    action <= c.gains.pos_i_max[i],
+                    "step {k} axis {i}: |Ki I| = {action}"
+                );
             }
         }
-        for (i, w) in worst.iter().enumerate() {
-            assert!(*w <= c.gains.pos_i_max[i], "axis {i}: |Ki I| = {w}");
-        }
-        // Pure integration of a 1 m error over the 2 s or so the tilt stays clipped would give
-        // |Ki I| = 4 * 1 * 2 = 8 m/s^2; the freeze keeps it far below the clamp.
-        assert!(
-            worst[0] < 0.5 * c.gains.pos_i_max[0],
-            "x: |Ki I| = {}",
-            worst[0]
+    }
+
+    /// The whole horizontal cascade (x axis, PID + PD through the CTC, deviation from the
+    /// reference, sampled at `dt`) is stable, and its least-damped pair has the damping the
+    /// module docs give (0.32): the two loops designed separately at damping 0.7 and 1 interact.
+    #[test]
+    fn horizontal_cascade_is_stable_with_the_documented_damping() {
+        let t = Tuning::default_tuning();
+        let m = QuadParams::default();
+        let g = PidGains::DEFAULT;
+        let (ad, bd) = ts::axis_model(m.g, t.dt);
+        // States [p, v, theta, q, I]; e = -p, I(k+1) = I(k) + e(k) dt,
+        // theta_d = (Kp e - Kd v + Ki I)/g, tau' = Ka (theta_d - theta) - Kr q.
+        let (kp, kd, ki, ka, kr) = (
+            g.pos_kp[0],
+            g.pos_kd[0],
+            g.pos_ki[0],
+            g.att_kp[1],
+            g.att_kd[1],
         );
+        let f = [-ka * kp / m.g, -ka * kd / m.g, -ka, -kr, ka * ki / m.g];
+        let mut cl = nalgebra::DMatrix::<f64>::zeros(5, 5);
+        for i in 0..4 {
+            for j in 0..4 {
+                cl[(i, j)] = ad[(i, j)] + bd[(i, 0)] * f[j];
+            }
+            cl[(i, 4)] = bd[(i, 0)] * f[4];
+        }
+        cl[(4, 0)] = -t.dt;
+        cl[(4, 4)] = 1.0;
+        let (zeta, rho) = ts::damping_of(&cl, t.dt);
+        assert!(rho < 1.0, "spectral radius {rho}");
+        assert!((zeta - 0.32).abs() < 0.01, "least damping {zeta}");
     }
 }
