@@ -1,0 +1,2117 @@
+//! The packaged FMUs (target/fmu/QuadController.fmu and Quadcopter.fmu) driven through the
+//! FMI 2.0 C ABI only: the archive is extracted by the harness loader, its
+//! binaries/linux64/<modelIdentifier>.so is dlopened and every call goes through the raw fmi2
+//! function table with raw pointers, so that NULL arguments, wrong GUIDs and illegal call
+//! sequences can be sent exactly as a faulty master would send them.
+//!
+//! The variables and the sampling order are those of docs/fmu-interface.md; the required
+//! behaviour is that of ../shared/FMI.md. Every log line the FMUs emit is captured through a
+//! small C logger shim (the message is variadic; only C can walk a `va_list`) compiled with the
+//! system `cc` at the first use.
+//!
+//! Requires the packaged FMUs: `cargo run --release -p harness -- package` (scripts/test does).
+
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+use std::process::Command;
+use std::ptr;
+use std::sync::{Mutex, OnceLock};
+
+use harness::fmu::Fmu;
+use harness::fmu::ffi::{
+    FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_TRUE, Fmi2CallbackFunctions, Fmi2CallbackLogger,
+    Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String, Functions,
+};
+use libloading::Library;
+use model_description::{Causality, VarType};
+
+const OK: Fmi2Status = 0;
+const WARNING: Fmi2Status = 1;
+const ERROR: Fmi2Status = 3;
+const FMI2_MODEL_EXCHANGE: c_int = 0;
+
+/// The communication step of every scenario (the controller's default sample period).
+const H: f64 = 0.01;
+/// Hover thrust of the default vehicle, `m g` (SPEC §2: m = 0.5 kg, g = 9.81 m/s2).
+const HOVER_T: f64 = 4.905;
+
+const CONTROLLER: &str = "QuadController";
+const PLANT: &str = "Quadcopter";
+
+/// The controller's inputs (docs/fmu-interface.md), which are also the plant's state outputs.
+const STATE_NAMES: [&str; 12] = [
+    "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+];
+/// The plant's command inputs, which are also the controller's first outputs.
+const COMMAND_NAMES: [&str; 4] = ["T", "tau_phi", "tau_theta", "tau_psi"];
+/// Controller outputs that measure wall-clock time: not reproducible by nature, so they are
+/// left out of the bitwise comparisons (every other output is compared).
+const WALL_CLOCK: [&str; 3] = ["att_solve_time", "tq_solve_time", "step_time"];
+
+// ---- the logger ---------------------------------------------------------------------------
+
+/// The C shim: formats the variadic message and hands it, together with the raw format string,
+/// to the sink whose pointer is the first field of the `componentEnvironment`.
+const LOGGER_C: &str = r#"
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+typedef void (*e2e_sink_fn)(void *env, const char *instance, int status, const char *category,
+                            const char *format, const char *text);
+typedef struct { e2e_sink_fn sink; } e2e_env_head;
+
+void e2e_logger(void *env, const char *instance, int status, const char *category,
+                const char *format, ...) {
+    char small[1024];
+    va_list args, again;
+    int needed;
+    e2e_sink_fn sink;
+    if (env == NULL) return; /* the FMU lost componentEnvironment: nowhere to record */
+    sink = ((e2e_env_head *)env)->sink;
+    if (format == NULL) {
+        sink(env, instance, status, category, NULL, "(NULL message)");
+        return;
+    }
+    va_start(args, format);
+    va_copy(again, args);
+    needed = vsnprintf(small, sizeof small, format, args);
+    va_end(args);
+    if (needed < 0) {
+        sink(env, instance, status, category, format, format);
+    } else if ((size_t)needed < sizeof small) {
+        sink(env, instance, status, category, format, small);
+    } else {
+        char *big = (char *)malloc((size_t)needed + 1);
+        if (big == NULL) {
+            sink(env, instance, status, category, format, small);
+        } else {
+            vsnprintf(big, (size_t)needed + 1, format, again);
+            sink(env, instance, status, category, format, big);
+            free(big);
+        }
+    }
+    va_end(again);
+}
+"#;
+
+type SinkFn = unsafe extern "C" fn(
+    *mut c_void,
+    *const c_char,
+    c_int,
+    *const c_char,
+    *const c_char,
+    *const c_char,
+);
+
+/// One line the FMU logged.
+#[derive(Clone, Debug)]
+struct LogLine {
+    instance: String,
+    status: Fmi2Status,
+    category: String,
+    /// The format string the FMU passed (FMI.md: always `"%s"`).
+    format: Option<String>,
+    message: String,
+}
+
+/// What `componentEnvironment` points at. `repr(C)`: the shim reads `sink` as the first field.
+#[repr(C)]
+struct LogEnv {
+    sink: SinkFn,
+    lines: Mutex<Vec<LogLine>>,
+}
+
+impl LogEnv {
+    fn new() -> Box<LogEnv> {
+        Box::new(LogEnv {
+            sink: log_sink,
+            lines: Mutex::new(Vec::new()),
+        })
+    }
+
+    fn lines(&self) -> Vec<LogLine> {
+        self.lines.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    fn len(&self) -> usize {
+        self.lines.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
+    fn as_env(&self) -> *mut c_void {
+        ptr::from_ref(self).cast_mut().cast()
+    }
+}
+
+/// # Safety
+/// Each string is NULL or NUL-terminated and valid for the call.
+unsafe fn text(p: *const c_char) -> Option<String> {
+    // SAFETY: per the function contract.
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+unsafe extern "C" fn log_sink(
+    env: *mut c_void,
+    instance: *const c_char,
+    status: c_int,
+    category: *const c_char,
+    format: *const c_char,
+    message: *const c_char,
+) {
+    // No panic may unwind into the FMU's frames.
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: env is the LogEnv passed to fmi2Instantiate (alive until after
+        // fmi2FreeInstance); the strings come from the FMU and the shim, valid for the call.
+        let env = unsafe { &*env.cast::<LogEnv>() };
+        let line = unsafe {
+            LogLine {
+                instance: text(instance).unwrap_or_default(),
+                status,
+                category: text(category).unwrap_or_default(),
+                format: text(format),
+                message: text(message).unwrap_or_default(),
+            }
+        };
+        env.lines
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(line);
+    }));
+}
+
+/// The shim's `e2e_logger`, compiled once per test process. The library file is deleted right
+/// after it is loaded (it stays mapped), so nothing is left on disk.
+fn logger() -> Fmi2CallbackLogger {
+    static SHIM: OnceLock<(Library, Fmi2CallbackLogger)> = OnceLock::new();
+    SHIM.get_or_init(|| {
+        let dir = tempfile::Builder::new()
+            .prefix("e2e-logger-")
+            .tempdir()
+            .expect("a temporary folder for the logger shim");
+        let src = dir.path().join("logger.c");
+        let lib = dir.path().join("libe2e_logger.so");
+        std::fs::write(&src, LOGGER_C).unwrap();
+        let out = Command::new("cc")
+            .args([
+                "-shared", "-fPIC", "-O1", "-Wall", "-Wextra", "-Werror", "-o",
+            ])
+            .arg(&lib)
+            .arg(&src)
+            .output()
+            .expect("run the system C compiler `cc` (it builds the logger shim of these tests)");
+        assert!(
+            out.status.success(),
+            "cc failed on the logger shim:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        // SAFETY: a library with no initialisers, built above.
+        let library = unsafe { Library::new(&lib) }.expect("load the logger shim");
+        // SAFETY: e2e_logger has exactly the fmi2CallbackLogger signature.
+        let f = unsafe { *library.get::<Fmi2CallbackLogger>(b"e2e_logger\0").unwrap() };
+        (library, f)
+    })
+    .1
+}
+
+// ---- the loaded FMU -----------------------------------------------------------------------
+
+fn fmu_file(model: &str) -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"));
+    let path = target.join("fmu").join(format!("{model}.fmu"));
+    assert!(
+        path.is_file(),
+        "{} not found: run `cargo run --release -p harness -- package` first (scripts/test does)",
+        path.display()
+    );
+    path
+}
+
+/// A packaged FMU, extracted into a private temporary folder, with its binary loaded and the
+/// whole fmi2 function table resolved.
+struct Model {
+    f: Functions,
+    /// Field order is drop order: this handle on the binary goes before the loader's.
+    _library: Library,
+    fmu: Fmu,
+    guid: CString,
+    resource_uri: CString,
+    name: &'static str,
+}
+
+impl Model {
+    fn open(name: &'static str) -> Model {
+        let fmu = Fmu::open(&fmu_file(name)).unwrap_or_else(|e| panic!("{e}"));
+        let d = fmu.model_description();
+        let cs = d.co_simulation.as_ref().expect("a co-simulation FMU");
+        assert_eq!(cs.model_identifier, name);
+        assert!(cs.can_get_and_set_fmu_state && cs.can_serialize_fmu_state);
+        let binary = fmu
+            .extracted_dir()
+            .join("binaries/linux64")
+            .join(format!("{name}.so"));
+        // SAFETY: the FMU's own binary; loading it again only adds a reference.
+        let library = unsafe { Library::new(&binary) }.unwrap();
+        // SAFETY: an FMI 2.0 binary.
+        let f = unsafe { Functions::load(&library) }.unwrap_or_else(|s| panic!("missing {s}"));
+        let guid = CString::new(d.guid.as_str()).unwrap();
+        let resource_uri = CString::new(fmu.resource_uri()).unwrap();
+        Model {
+            f,
+            _library: library,
+            fmu,
+            guid,
+            resource_uri,
+            name,
+        }
+    }
+
+    fn vr(&self, name: &str) -> u32 {
+        self.fmu.vr_of(name).unwrap_or_else(|e| panic!("{e}")).1
+    }
+
+    fn vrs(&self, names: &[&str]) -> Vec<u32> {
+        names.iter().map(|n| self.vr(n)).collect()
+    }
+
+    /// `fmi2Instantiate` with these arguments. The callback struct and the instance name live
+    /// only during the call and are overwritten right after it: the FMU must copy them.
+    fn instantiate_raw(
+        &self,
+        instance_name: Option<&str>,
+        fmu_type: c_int,
+        guid: &CStr,
+        resource_uri: &CStr,
+    ) -> (Fmi2Component, Box<LogEnv>) {
+        let env = LogEnv::new();
+        let name = instance_name.map(|n| CString::new(n).unwrap());
+        let mut callbacks = Fmi2CallbackFunctions {
+            logger: Some(logger()),
+            allocate_memory: Some(harness::fmu::ffi::calloc),
+            free_memory: Some(harness::fmu::ffi::free),
+            step_finished: None,
+            component_environment: env.as_env(),
+        };
+        // SAFETY: every pointer is valid for the duration of the call.
+        let c = unsafe {
+            (self.f.instantiate)(
+                name.as_ref().map_or(ptr::null(), |n| n.as_ptr()),
+                fmu_type,
+                guid.as_ptr(),
+                resource_uri.as_ptr(),
+                &callbacks,
+                FMI2_FALSE,
+                FMI2_FALSE,
+            )
+        };
+        // The FMU may not keep these (FMI 2.0 section 2.1.5): make any later use visible
+        // (volatile, so that the compiler keeps the stores to the dying locals).
+        let dead = Fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: ptr::null_mut(),
+        };
+        // SAFETY: a valid, aligned local.
+        unsafe { ptr::write_volatile(&mut callbacks, dead) };
+        if let Some(mut n) = name.map(CString::into_bytes) {
+            n.fill(b'#');
+            std::hint::black_box(&n);
+        }
+        (c, env)
+    }
+
+    fn instantiate(&self, instance_name: &str) -> Comp<'_> {
+        let (c, env) = self.instantiate_raw(
+            Some(instance_name),
+            FMI2_CO_SIMULATION,
+            &self.guid,
+            &self.resource_uri,
+        );
+        assert!(
+            !c.is_null(),
+            "{}: fmi2Instantiate returned NULL: {:#?}",
+            self.name,
+            env.lines()
+        );
+        Comp { m: self, c, env }
+    }
+
+    /// The outputs compared bitwise: every Real and Integer output but the wall-clock ones.
+    fn outputs(&self) -> Outputs {
+        let mut o = Outputs::default();
+        for v in &self.fmu.model_description().model_variables {
+            if v.causality != Causality::Output || WALL_CLOCK.contains(&v.name.as_str()) {
+                continue;
+            }
+            match v.var_type() {
+                VarType::Real => o.reals.push((v.name.clone(), v.value_reference)),
+                VarType::Integer => o.ints.push((v.name.clone(), v.value_reference)),
+                other => panic!("{}: unexpected {other:?} output {}", self.name, v.name),
+            }
+        }
+        assert!(!o.reals.is_empty());
+        o
+    }
+}
+
+#[derive(Default)]
+struct Outputs {
+    reals: Vec<(String, u32)>,
+    ints: Vec<(String, u32)>,
+}
+
+impl Outputs {
+    fn names(&self) -> impl Iterator<Item = &str> {
+        self.reals.iter().chain(&self.ints).map(|(n, _)| n.as_str())
+    }
+
+    fn index(&self, name: &str) -> usize {
+        self.names().position(|n| n == name).unwrap()
+    }
+}
+
+/// One row per step: the bits of every compared output, Reals then Integers.
+type Record = Vec<Vec<u64>>;
+
+/// A parameter (or input) value set in initialization mode.
+#[derive(Clone, Copy, Debug)]
+enum P {
+    R(&'static str, f64),
+    I(&'static str, i32),
+}
+
+// ---- an instance --------------------------------------------------------------------------
+
+/// An instance (`fmi2Component`) called through the raw table. Methods return the raw status;
+/// the `*_ok` helpers assert fmi2OK and show the log otherwise.
+struct Comp<'m> {
+    m: &'m Model,
+    c: Fmi2Component,
+    /// `componentEnvironment`: alive until after `fmi2FreeInstance` (dropped after `drop`).
+    env: Box<LogEnv>,
+}
+
+// SAFETY: FMI 2.0 lets an instance be called from any thread as long as calls do not overlap,
+// which the missing `Sync` guarantees (one thread at a time); the log is behind a Mutex.
+unsafe impl Send for Comp<'_> {}
+
+impl Drop for Comp<'_> {
+    fn drop(&mut self) {
+        // SAFETY: a live component, freed once.
+        unsafe { (self.m.f.free_instance)(self.c) };
+    }
+}
+
+impl Comp<'_> {
+    fn mark(&self) -> usize {
+        self.env.len()
+    }
+
+    fn lines_since(&self, mark: usize) -> Vec<LogLine> {
+        self.env.lines().split_off(mark)
+    }
+
+    #[track_caller]
+    fn ok(&self, status: Fmi2Status, call: &str) {
+        assert_eq!(
+            status,
+            OK,
+            "{}: {call} returned {status}; log: {:#?}",
+            self.m.name,
+            self.env.lines()
+        );
+    }
+
+    /// Asserts `status` is fmi2Error and that the call logged an error line containing every
+    /// needle (case-insensitive); returns that line.
+    #[track_caller]
+    fn error(&self, status: Fmi2Status, mark: usize, call: &str, needles: &[&str]) -> String {
+        let lines = self.lines_since(mark);
+        assert_eq!(
+            status, ERROR,
+            "{}: {call} returned {status}, expected fmi2Error; log: {lines:#?}",
+            self.m.name
+        );
+        expect_logged(&lines, self.m.name, call, needles)
+    }
+
+    fn setup(&self, start: f64, stop: Option<f64>) -> Fmi2Status {
+        let defined = if stop.is_some() {
+            FMI2_TRUE
+        } else {
+            FMI2_FALSE
+        };
+        // SAFETY: a live component; scalars only.
+        unsafe {
+            (self.m.f.setup_experiment)(
+                self.c,
+                FMI2_FALSE,
+                0.0,
+                start,
+                defined,
+                stop.unwrap_or(0.0),
+            )
+        }
+    }
+
+    fn enter(&self) -> Fmi2Status {
+        // SAFETY: a live component.
+        unsafe { (self.m.f.enter_initialization_mode)(self.c) }
+    }
+
+    fn exit(&self) -> Fmi2Status {
+        // SAFETY: a live component.
+        unsafe { (self.m.f.exit_initialization_mode)(self.c) }
+    }
+
+    fn terminate(&self) -> Fmi2Status {
+        // SAFETY: a live component.
+        unsafe { (self.m.f.terminate)(self.c) }
+    }
+
+    fn reset(&self) -> Fmi2Status {
+        // SAFETY: a live component.
+        unsafe { (self.m.f.reset)(self.c) }
+    }
+
+    fn step(&self, t: f64, h: f64) -> Fmi2Status {
+        // SAFETY: a live component; scalars only.
+        unsafe { (self.m.f.do_step)(self.c, t, h, FMI2_TRUE) }
+    }
+
+    fn set_real(&self, vrs: &[u32], values: &[f64]) -> Fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays hold vrs.len() elements.
+        unsafe { (self.m.f.set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    fn get_real(&self, vrs: &[u32]) -> (Fmi2Status, Vec<f64>) {
+        let mut out = vec![f64::NAN; vrs.len()];
+        // SAFETY: both arrays hold vrs.len() elements.
+        let s = unsafe { (self.m.f.get_real)(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        (s, out)
+    }
+
+    fn set_integer(&self, vrs: &[u32], values: &[i32]) -> Fmi2Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays hold vrs.len() elements.
+        unsafe { (self.m.f.set_integer)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }
+    }
+
+    fn get_integer(&self, vrs: &[u32]) -> (Fmi2Status, Vec<i32>) {
+        let mut out = vec![i32::MIN; vrs.len()];
+        // SAFETY: both arrays hold vrs.len() elements.
+        let s =
+            unsafe { (self.m.f.get_integer)(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        (s, out)
+    }
+
+    #[track_caller]
+    fn set_r(&self, name: &str, v: f64) {
+        let s = self.set_real(&[self.m.vr(name)], &[v]);
+        self.ok(s, &format!("fmi2SetReal({name} = {v})"));
+    }
+
+    #[track_caller]
+    fn get_r(&self, name: &str) -> f64 {
+        let (s, v) = self.get_real(&[self.m.vr(name)]);
+        self.ok(s, &format!("fmi2GetReal({name})"));
+        v[0]
+    }
+
+    #[track_caller]
+    fn set_i(&self, name: &str, v: i32) {
+        let s = self.set_integer(&[self.m.vr(name)], &[v]);
+        self.ok(s, &format!("fmi2SetInteger({name} = {v})"));
+    }
+
+    #[track_caller]
+    fn get_i(&self, name: &str) -> i32 {
+        let (s, v) = self.get_integer(&[self.m.vr(name)]);
+        self.ok(s, &format!("fmi2GetInteger({name})"));
+        v[0]
+    }
+
+    #[track_caller]
+    fn set_params(&self, params: &[P]) {
+        for p in params {
+            match *p {
+                P::R(n, v) => self.set_r(n, v),
+                P::I(n, v) => self.set_i(n, v),
+            }
+        }
+    }
+
+    /// setupExperiment(0, 10), enterInitializationMode, the parameters,
+    /// exitInitializationMode, all fmi2OK.
+    #[track_caller]
+    fn initialize(&self, params: &[P]) {
+        let s = self.setup(0.0, Some(10.0));
+        self.ok(s, "fmi2SetupExperiment(0, 10)");
+        let s = self.enter();
+        self.ok(s, "fmi2EnterInitializationMode");
+        self.set_params(params);
+        let s = self.exit();
+        self.ok(s, "fmi2ExitInitializationMode");
+    }
+
+    #[track_caller]
+    fn step_ok(&self, k: usize) {
+        let t = k as f64 * H;
+        let s = self.step(t, H);
+        self.ok(s, &format!("fmi2DoStep({t}, {H})"));
+    }
+
+    fn record(&self, o: &Outputs) -> Vec<u64> {
+        let vrs: Vec<u32> = o.reals.iter().map(|(_, vr)| *vr).collect();
+        let (s, reals) = self.get_real(&vrs);
+        self.ok(s, "fmi2GetReal(outputs)");
+        let vrs: Vec<u32> = o.ints.iter().map(|(_, vr)| *vr).collect();
+        let (s, ints) = self.get_integer(&vrs);
+        self.ok(s, "fmi2GetInteger(outputs)");
+        let ints = ints.into_iter().map(|i| i64::from(i) as u64);
+        reals.into_iter().map(f64::to_bits).chain(ints).collect()
+    }
+
+    // ---- FMU state --------------------------------------------------------------------------
+
+    #[track_caller]
+    fn get_state(&self) -> Fmi2FmuState {
+        let mut state: Fmi2FmuState = ptr::null_mut();
+        // SAFETY: a live component; a NULL *state asks for a new one.
+        let s = unsafe { (self.m.f.get_fmu_state)(self.c, &mut state) };
+        self.ok(s, "fmi2GetFMUstate");
+        assert!(
+            !state.is_null(),
+            "{}: fmi2GetFMUstate gave NULL",
+            self.m.name
+        );
+        state
+    }
+
+    fn set_state(&self, state: Fmi2FmuState) -> Fmi2Status {
+        // SAFETY: a live component; the state is this FMU's, or NULL.
+        unsafe { (self.m.f.set_fmu_state)(self.c, state) }
+    }
+
+    #[track_caller]
+    fn free_state(&self, mut state: Fmi2FmuState) {
+        // SAFETY: a live component and a state of this FMU, freed once.
+        let s = unsafe { (self.m.f.free_fmu_state)(self.c, &mut state) };
+        self.ok(s, "fmi2FreeFMUstate");
+        assert!(
+            state.is_null(),
+            "fmi2FreeFMUstate must set the state to NULL"
+        );
+    }
+
+    #[track_caller]
+    fn serialize(&self, state: Fmi2FmuState) -> Vec<u8> {
+        let mut size = 0usize;
+        // SAFETY: a live component, a state of this FMU, a valid out pointer.
+        let s = unsafe { (self.m.f.serialized_fmu_state_size)(self.c, state, &mut size) };
+        self.ok(s, "fmi2SerializedFMUstateSize");
+        assert!(size > 0);
+        let mut bytes = vec![0u8; size];
+        // SAFETY: bytes holds size bytes.
+        let s = unsafe {
+            (self.m.f.serialize_fmu_state)(self.c, state, bytes.as_mut_ptr().cast(), size)
+        };
+        self.ok(s, "fmi2SerializeFMUstate");
+        bytes
+    }
+
+    fn deserialize(&self, bytes: &[u8]) -> (Fmi2Status, Fmi2FmuState) {
+        let mut state: Fmi2FmuState = ptr::null_mut();
+        // SAFETY: bytes holds bytes.len() bytes; a NULL *state asks for a new one.
+        let s = unsafe {
+            (self.m.f.deserialize_fmu_state)(self.c, bytes.as_ptr().cast(), bytes.len(), &mut state)
+        };
+        (s, state)
+    }
+}
+
+#[track_caller]
+fn expect_logged(lines: &[LogLine], model: &str, call: &str, needles: &[&str]) -> String {
+    let hit = lines.iter().find(|l| {
+        let m = l.message.to_lowercase();
+        l.status == ERROR && needles.iter().all(|n| m.contains(&n.to_lowercase()))
+    });
+    match hit {
+        Some(l) => l.message.clone(),
+        None => panic!(
+            "{model}: {call}: no error line containing {needles:?} was logged; log of the call: {lines:#?}"
+        ),
+    }
+}
+
+/// Runs `call`, asserts it returned fmi2Error and logged an error line with every needle.
+#[track_caller]
+fn refused(
+    c: &Comp<'_>,
+    what: &str,
+    needles: &[&str],
+    call: impl FnOnce() -> Fmi2Status,
+) -> String {
+    let mark = c.mark();
+    let s = call();
+    c.error(s, mark, what, needles)
+}
+
+// ---- scenarios ----------------------------------------------------------------------------
+
+/// A smooth synthetic measurement near the start point (0, 0, 5) at rest, at `t = k h`: small
+/// enough to keep the MPC in its bounds, rich enough to move its internal state (warm start,
+/// previous inputs, the observer of mpc_dob, the PID integrators).
+fn measurement(k: usize) -> [f64; 12] {
+    let t = k as f64 * H;
+    [
+        0.02 * (1.3 * t).sin(),
+        -0.015 * (0.9 * t).sin(),
+        5.0 - 0.03 * (0.7 * t).sin(),
+        0.026 * (1.3 * t).cos(),
+        -0.0135 * (0.9 * t).cos(),
+        -0.021 * (0.7 * t).cos(),
+        0.004 * (2.0 * t).sin(),
+        -0.003 * (1.7 * t).sin(),
+        0.002 * t.sin(),
+        0.008 * (2.0 * t).cos(),
+        -0.0051 * (1.7 * t).cos(),
+        0.002 * t.cos(),
+    ]
+}
+
+/// A command near hover at `t = k h`.
+fn command(k: usize) -> [f64; 4] {
+    let t = k as f64 * H;
+    [
+        HOVER_T + 0.01 * (0.9 * t).sin(),
+        1e-4 * (2.0 * t).sin(),
+        -1e-4 * (1.3 * t).sin(),
+        5e-5 * t.cos(),
+    ]
+}
+
+/// Sets the scenario's inputs of step `k` (the measurement for the controller, the command for
+/// the plant), steps, and records the outputs.
+fn drive(c: &Comp<'_>, o: &Outputs, k: usize) -> Vec<u64> {
+    let (names, values): (&[&str], Vec<f64>) = if c.m.name == CONTROLLER {
+        (&STATE_NAMES, measurement(k).to_vec())
+    } else {
+        (&COMMAND_NAMES, command(k).to_vec())
+    };
+    let s = c.set_real(&c.m.vrs(names), &values);
+    c.ok(s, "fmi2SetReal(inputs)");
+    c.step_ok(k);
+    c.record(o)
+}
+
+/// A fresh instance initialized with `params`, driven over steps `0..n`.
+fn run(m: &Model, params: &[P], n: usize) -> Record {
+    let o = m.outputs();
+    let c = m.instantiate("run");
+    c.initialize(params);
+    let r = (0..n).map(|k| drive(&c, &o, k)).collect();
+    let s = c.terminate();
+    c.ok(s, "fmi2Terminate");
+    r
+}
+
+#[track_caller]
+fn assert_bitwise(a: &Record, b: &Record, o: &Outputs, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: different numbers of steps");
+    for (k, (ra, rb)) in a.iter().zip(b).enumerate() {
+        if let Some(i) = ra.iter().zip(rb).position(|(x, y)| x != y) {
+            let name = o.names().nth(i).unwrap();
+            let show = |bits: u64| {
+                if i < o.reals.len() {
+                    format!("{:e}", f64::from_bits(bits))
+                } else {
+                    format!("{}", bits as i64)
+                }
+            };
+            panic!(
+                "{what}: step {k}, output '{name}': {} vs {} (not bitwise equal)",
+                show(ra[i]),
+                show(rb[i])
+            );
+        }
+    }
+}
+
+fn column(r: &Record, o: &Outputs, name: &str) -> Vec<f64> {
+    let i = o.index(name);
+    r.iter().map(|row| f64::from_bits(row[i])).collect()
+}
+
+fn controller_kind(kind: i32) -> [P; 2] {
+    [P::I("controller", kind), P::I("tuning", 1)]
+}
+
+const MPC: i32 = 1;
+const MPC_DOB: i32 = 2;
+const PID: i32 = 3;
+const DRYDEN: i32 = 4;
+
+fn dryden() -> [P; 3] {
+    [
+        P::I("wind_model", DRYDEN),
+        P::I("wind_seed", 7),
+        P::R("wind_intensity", 1.5),
+    ]
+}
+
+// ---- the standard call sequence ----------------------------------------------------------
+
+#[test]
+fn plant_standard_sequence_hovers_in_place() {
+    let m = Model::open(PLANT);
+    let c = m.instantiate("plant");
+    c.initialize(&[
+        P::R("m", 0.5),
+        P::R("g", 9.81),
+        P::R("x0", 0.0),
+        P::R("y0", 0.0),
+        P::R("z0", 5.0),
+        P::I("wind_model", 1),
+    ]);
+    let state = m.vrs(&STATE_NAMES);
+    let cmd = m.vrs(&COMMAND_NAMES);
+    let (s, x0) = c.get_real(&state);
+    c.ok(s, "fmi2GetReal(state) at t = 0");
+    assert_eq!(
+        x0,
+        [0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    );
+    for k in 0..100 {
+        let s = c.set_real(&cmd, &[HOVER_T, 0.0, 0.0, 0.0]);
+        c.ok(s, "fmi2SetReal(T, tau)");
+        c.step_ok(k);
+        let (s, x) = c.get_real(&state);
+        c.ok(s, "fmi2GetReal(state)");
+        let target = [0.0, 0.0, 5.0];
+        for i in 0..12 {
+            let want = if i < 3 { target[i] } else { 0.0 };
+            assert!(
+                (x[i] - want).abs() < 1e-9,
+                "hover: {} = {} after step {k}, expected {want}",
+                STATE_NAMES[i],
+                x[i]
+            );
+        }
+        let t_applied = c.get_r("T_applied");
+        assert!(
+            (t_applied - HOVER_T).abs() < 1e-9,
+            "T_applied = {t_applied}"
+        );
+        let (s, w) = c.get_real(&m.vrs(&["w1", "w2", "w3", "w4"]));
+        c.ok(s, "fmi2GetReal(w1..w4)");
+        assert!(
+            w.iter().all(|wi| (wi - w[0]).abs() < 1e-9 && *wi > 0.0),
+            "hover rotor speeds {w:?}"
+        );
+    }
+    let s = c.terminate();
+    c.ok(s, "fmi2Terminate");
+    // fmi2FreeInstance when `c` is dropped; the FMU must have passed our environment back.
+    assert!(
+        c.env.lines().iter().all(|l| l.status <= WARNING),
+        "{:#?}",
+        c.env.lines()
+    );
+}
+
+#[test]
+fn controller_standard_sequence_commands_hover_at_rest() {
+    let m = Model::open(CONTROLLER);
+    let c = m.instantiate("controller");
+    c.initialize(&[
+        P::I("controller", MPC),
+        P::I("tuning", 1),
+        P::R("model_m", 0.5),
+        P::R("model_g", 9.81),
+    ]);
+    let inputs = m.vrs(&STATE_NAMES);
+    let at_rest = [0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let t_min = c.get_r("T_min");
+    let t_max = c.get_r("T_max");
+    let dt_max = c.get_r("dT_max");
+    let angle_max = c.get_r("att_angle_max");
+    let taup_max = c.get_r("taup_max");
+    let inertia = [
+        c.get_r("model_Ixx"),
+        c.get_r("model_Iyy"),
+        c.get_r("model_Izz"),
+    ];
+    let mut previous_t = HOVER_T;
+    for k in 0..100 {
+        let s = c.set_real(&inputs, &at_rest);
+        c.ok(s, "fmi2SetReal(measurement)");
+        c.step_ok(k);
+        let thrust = c.get_r("T");
+        if k == 0 {
+            // The reference starts at rest at the measured point (the first command itself is
+            // checked in controller_first_command_at_the_start_point_is_m_g).
+            for (name, want) in [
+                ("x_ref", 0.0),
+                ("y_ref", 0.0),
+                ("z_ref", 5.0),
+                ("vz_ref", 0.0),
+            ] {
+                let v = c.get_r(name);
+                assert!(
+                    (v - want).abs() <= 1e-9,
+                    "{name} = {v} at t = 0, expected {want}"
+                );
+            }
+        }
+        // Close to hover: the thrust inside its bounds and rate bound (Table 1), the angle
+        // plan inside its bound.
+        assert!(
+            (t_min - 1e-9..=t_max + 1e-9).contains(&thrust),
+            "step {k}: T = {thrust} outside [{t_min}, {t_max}]"
+        );
+        assert!(
+            (thrust - previous_t).abs() <= dt_max * (1.0 + 1e-6) + 1e-9,
+            "step {k}: |dT| = {} > dT_max = {dt_max}",
+            (thrust - previous_t).abs()
+        );
+        previous_t = thrust;
+        for name in ["phi_star", "theta_star"] {
+            let a = c.get_r(name);
+            assert!(
+                a.abs() <= angle_max * (1.0 + 1e-6),
+                "step {k}: {name} = {a}"
+            );
+        }
+        // At rest eq. 11 reduces to tau = I tau' (W = 1, V = 0), with |tau'| <= taup_max.
+        let axes = [
+            ("tau_phi", "tau_prime_phi"),
+            ("tau_theta", "tau_prime_theta"),
+            ("tau_psi", "tau_prime_psi"),
+        ];
+        for (i, (tau_name, taup_name)) in axes.iter().enumerate() {
+            let tau = c.get_r(tau_name);
+            let taup = c.get_r(taup_name);
+            assert!(
+                taup.abs() <= taup_max * (1.0 + 1e-6),
+                "step {k}: {taup_name} = {taup}"
+            );
+            assert!(
+                (tau - inertia[i] * taup).abs() <= 1e-12,
+                "step {k}: {tau_name} = {tau} but I tau' = {}",
+                inertia[i] * taup
+            );
+        }
+        for name in ["att_status", "tq_status"] {
+            let st = c.get_i(name);
+            assert!(
+                st == 0 || st == 1,
+                "step {k}: {name} = {st} (solve not successful)"
+            );
+        }
+    }
+    let s = c.terminate();
+    c.ok(s, "fmi2Terminate");
+    assert!(
+        c.env.lines().iter().all(|l| l.status <= WARNING),
+        "{:#?}",
+        c.env.lines()
+    );
+}
+
+/// At the start point at rest the reference is at rest (SPEC §4, §7): every controller kind
+/// must command hover, T = m g, at the first step.
+#[test]
+fn controller_first_command_at_the_start_point_is_m_g() {
+    let m = Model::open(CONTROLLER);
+    let inputs = m.vrs(&STATE_NAMES);
+    let at_rest = [0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let mut wrong = Vec::new();
+    for (kind, label) in [(MPC, "mpc"), (MPC_DOB, "mpc_dob"), (PID, "pid"), (4, "lqr")] {
+        let c = m.instantiate(label);
+        c.initialize(&[P::I("controller", kind)]);
+        // Before any step the outputs are the resting command.
+        assert_eq!(
+            c.get_r("T"),
+            HOVER_T,
+            "{label}: T after fmi2ExitInitializationMode"
+        );
+        let s = c.set_real(&inputs, &at_rest);
+        c.ok(s, "fmi2SetReal(measurement at rest)");
+        c.step_ok(0);
+        let thrust = c.get_r("T");
+        if (thrust - HOVER_T).abs() > 1e-9 {
+            wrong.push(format!(
+                "{label}: T = {thrust:.16} (T - m g = {:e})",
+                thrust - HOVER_T
+            ));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "fmi2DoStep(0, 0.01) at (0, 0, 5) at rest: first command not m g = {HOVER_T} within 1e-9:\n{}",
+        wrong.join("\n")
+    );
+}
+
+/// docs/fmu-interface.md: "The tuning sets the defaults of every bound and weight below; a bound
+/// or weight set explicitly overrides it." With tuning = paper the defaults are Tables 1-2 as
+/// printed (SPEC §5, §6, §6b).
+#[test]
+fn controller_tuning_paper_sets_the_printed_tables_as_defaults() {
+    let m = Model::open(CONTROLLER);
+    let deg = std::f64::consts::PI / 180.0;
+    let c = m.instantiate("paper");
+    c.ok(c.setup(0.0, Some(10.0)), "fmi2SetupExperiment");
+    c.ok(c.enter(), "fmi2EnterInitializationMode");
+    c.set_i("tuning", 2);
+    let mut wrong = Vec::new();
+    for (name, want) in [("att_Np", 10), ("tq_Np", 8)] {
+        let got = c.get_i(name);
+        if got != want {
+            wrong.push(format!("{name} = {got}, Table 2 prints {want}"));
+        }
+    }
+    for (name, want) in [
+        ("T_min", 4.5),
+        ("T_max", 5.5),
+        ("dT_max", 0.003),
+        ("att_angle_max", 5.0 * deg),
+        ("tq_Qu_1", 1.5),
+        ("tq_Qx_1", 1000.0),
+        ("att_Qtx_3", 200.0),
+        ("dtaup_max", 0.1 * deg),
+        ("taup_max", 17.0 * deg),
+    ] {
+        let got = c.get_r(name);
+        if (got - want).abs() > 1e-12 * want.abs() {
+            wrong.push(format!("{name} = {got}, Table 1-2 prints {want}"));
+        }
+    }
+    // An explicit value wins over the tuning, whatever the order of the calls.
+    c.set_i("att_Np", 12);
+    c.set_i("tuning", 1);
+    c.set_i("tuning", 2);
+    if c.get_i("att_Np") != 12 {
+        wrong.push(format!(
+            "att_Np = {} after setting it to 12",
+            c.get_i("att_Np")
+        ));
+    }
+    assert!(
+        wrong.is_empty(),
+        "after fmi2SetInteger(tuning = 2 (paper)) in initialization mode:\n{}",
+        wrong.join("\n")
+    );
+}
+
+/// FMI.md: accept `file:///path`, `file:/path` and `file://localhost/path`; copy the
+/// instance name; pass `componentEnvironment` back; format `"%s"` with the message.
+#[test]
+fn instantiate_accepts_every_file_uri_spelling_and_copies_its_arguments() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let uri = m.resource_uri.to_str().unwrap().to_string();
+        let path = uri
+            .strip_prefix("file://")
+            .expect("the loader writes file:///path");
+        for spelling in [
+            uri.clone(),
+            format!("file:{path}"),
+            format!("file://localhost{path}"),
+        ] {
+            let uri = CString::new(spelling.clone()).unwrap();
+            let (c, env) = m.instantiate_raw(Some("uri"), FMI2_CO_SIMULATION, &m.guid, &uri);
+            assert!(
+                !c.is_null(),
+                "{name}: {spelling} refused: {:#?}",
+                env.lines()
+            );
+            let comp = Comp { m: &m, c, env };
+            assert!(
+                comp.env.lines().is_empty(),
+                "{name}: resource location {spelling} gave log lines {:#?}",
+                comp.env.lines()
+            );
+            // A refused call after instantiation logs with the copied name and callbacks.
+            let mark = comp.mark();
+            let s = comp.step(0.0, H);
+            comp.error(
+                s,
+                mark,
+                "fmi2DoStep before initialization",
+                &["illegal call sequence"],
+            );
+            for l in comp.env.lines() {
+                assert_eq!(l.instance, "uri", "{name}: instance name not copied");
+                assert_eq!(l.format.as_deref(), Some("%s"), "{name}: format of {l:?}");
+                assert!(!l.category.is_empty(), "{name}: no category in {l:?}");
+            }
+        }
+    }
+}
+
+// ---- get / set of every type ---------------------------------------------------------------
+
+#[test]
+fn controller_get_set_real_integer_enumeration() {
+    let m = Model::open(CONTROLLER);
+    let c = m.instantiate("getset");
+    c.ok(c.setup(0.0, Some(10.0)), "fmi2SetupExperiment");
+    c.ok(c.enter(), "fmi2EnterInitializationMode");
+    // Start values as documented.
+    assert_eq!(c.get_i("controller"), MPC);
+    assert_eq!(c.get_i("tuning"), 1);
+    assert_eq!(c.get_r("sample_period"), 0.01);
+    assert_eq!(c.get_r("model_m"), 0.5);
+    assert_eq!(c.get_r("z"), 5.0);
+    // Real: parameters and inputs read back bitwise.
+    for (name, v) in [
+        ("model_m", 0.55),
+        ("model_Izz", 9.1e-3),
+        ("wp2_t", 3.25),
+        ("x", 0.125),
+    ] {
+        c.set_r(name, v);
+        assert_eq!(c.get_r(name).to_bits(), v.to_bits(), "{name}");
+    }
+    let reals = m.vrs(&["psi_ref_const", "wp5_z", "T_max"]);
+    let values = [0.1, 5.25, 5.75];
+    c.ok(c.set_real(&reals, &values), "fmi2SetReal(3 values)");
+    assert_eq!(c.get_real(&reals), (OK, values.to_vec()));
+    // Integer.
+    for (name, v) in [
+        ("att_Np", 12),
+        ("tq_Np", 9),
+        ("n_waypoints", 4),
+        ("n_ctrl", 18),
+    ] {
+        c.set_i(name, v);
+        assert_eq!(c.get_i(name), v, "{name}");
+    }
+    // Enumerations through fmi2Get/SetInteger.
+    for (name, v) in [
+        ("controller", PID),
+        ("controller", MPC_DOB),
+        ("tuning", 2),
+        ("tuning", 1),
+    ] {
+        c.set_i(name, v);
+        assert_eq!(c.get_i(name), v, "{name}");
+    }
+    // Out of the declared range: refused, value kept.
+    for (name, v, why) in [
+        ("controller", 5, "enumeration"),
+        ("tuning", 0, "enumeration"),
+        ("n_waypoints", 11, "max"),
+        ("att_Np", 0, "min"),
+    ] {
+        let before = c.get_i(name);
+        let mark = c.mark();
+        let s = c.set_integer(&[m.vr(name)], &[v]);
+        c.error(
+            s,
+            mark,
+            &format!("fmi2SetInteger({name} = {v})"),
+            &[name, why],
+        );
+        assert_eq!(c.get_i(name), before, "{name} changed by a refused set");
+    }
+    c.set_params(&[P::I("tq_Np", 8), P::I("att_Np", 12), P::I("n_waypoints", 5)]);
+    c.ok(c.exit(), "fmi2ExitInitializationMode");
+    // After initialization the values stay readable, and the Integer outputs too.
+    assert_eq!(c.get_i("controller"), MPC_DOB);
+    assert_eq!(c.get_r("model_m"), 0.55);
+    assert_eq!(c.get_i("att_Np"), 12);
+    let (s, outs) =
+        c.get_integer(&m.vrs(&["att_status", "tq_status", "att_iterations", "tq_iterations"]));
+    c.ok(s, "fmi2GetInteger(Integer outputs)");
+    assert!(outs.iter().all(|&v| v >= -1), "{outs:?}");
+    // Inputs stay settable between steps.
+    c.set_r("z", 5.01);
+    assert_eq!(c.get_r("z"), 5.01);
+}
+
+#[test]
+fn plant_get_set_real_integer_enumeration() {
+    let m = Model::open(PLANT);
+    let c = m.instantiate("getset");
+    c.ok(c.setup(0.0, Some(10.0)), "fmi2SetupExperiment");
+    c.ok(c.enter(), "fmi2EnterInitializationMode");
+    assert_eq!(c.get_i("wind_model"), 1);
+    assert_eq!(c.get_r("m"), 0.5);
+    assert_eq!(c.get_r("T"), HOVER_T, "T starts at hover");
+    for (name, v) in [
+        ("m", 0.6),
+        ("z0", 7.0),
+        ("x0", -1.5),
+        ("wind_vmax", 3.5),
+        ("tau_phi", 1e-3),
+    ] {
+        c.set_r(name, v);
+        assert_eq!(c.get_r(name).to_bits(), v.to_bits(), "{name}");
+    }
+    for (name, v) in [
+        ("wind_seed", 123_456),
+        ("wind_seed", -3),
+        ("wind_model", 3),
+        ("wind_model", DRYDEN),
+    ] {
+        c.set_i(name, v);
+        assert_eq!(c.get_i(name), v, "{name}");
+    }
+    let mark = c.mark();
+    let s = c.set_integer(&[m.vr("wind_model")], &[5]);
+    c.error(
+        s,
+        mark,
+        "fmi2SetInteger(wind_model = 5)",
+        &["wind_model", "enumeration"],
+    );
+    assert_eq!(c.get_i("wind_model"), DRYDEN);
+    c.ok(c.exit(), "fmi2ExitInitializationMode");
+    // The initial state reflects the parameters.
+    assert_eq!(c.get_r("z"), 7.0);
+    assert_eq!(c.get_r("x"), -1.5);
+    assert_eq!(c.get_i("wind_seed"), -3);
+}
+
+/// Neither FMU declares Boolean or String variables (docs/fmu-interface.md): the functions
+/// still work for empty requests and refuse any value reference.
+#[test]
+fn boolean_and_string_functions_with_no_such_variables() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let d = m.fmu.model_description();
+        assert!(
+            d.model_variables
+                .iter()
+                .all(|v| !matches!(v.var_type(), VarType::Boolean | VarType::String)),
+            "{name} declares Boolean/String variables: test them here"
+        );
+        let c = m.instantiate("bool-string");
+        c.initialize(&[]);
+        let f = &m.f;
+        let vr = [0u32];
+        let mut b: c_int = 7;
+        let mut s: Fmi2String = ptr::null();
+        let bt: c_int = FMI2_TRUE;
+        let text = c"text";
+        let st: Fmi2String = text.as_ptr();
+        // SAFETY (all calls below): a live component; arrays of at least nvr elements.
+        unsafe {
+            assert_eq!(
+                (f.get_boolean)(c.c, vr.as_ptr(), 0, &mut b),
+                OK,
+                "{name}: fmi2GetBoolean nvr = 0"
+            );
+            assert_eq!(
+                (f.get_boolean)(c.c, ptr::null(), 0, ptr::null_mut()),
+                OK,
+                "{name}: fmi2GetBoolean NULL, 0"
+            );
+            assert_eq!(
+                (f.set_boolean)(c.c, vr.as_ptr(), 0, &bt),
+                OK,
+                "{name}: fmi2SetBoolean nvr = 0"
+            );
+            assert_eq!(
+                (f.get_string)(c.c, vr.as_ptr(), 0, &mut s),
+                OK,
+                "{name}: fmi2GetString nvr = 0"
+            );
+            assert_eq!(
+                (f.get_string)(c.c, ptr::null(), 0, ptr::null_mut()),
+                OK,
+                "{name}: fmi2GetString NULL, 0"
+            );
+            assert_eq!(
+                (f.set_string)(c.c, vr.as_ptr(), 0, &st),
+                OK,
+                "{name}: fmi2SetString nvr = 0"
+            );
+        }
+        assert_eq!(b, 7, "{name}: fmi2GetBoolean with nvr = 0 wrote a value");
+        assert!(
+            s.is_null(),
+            "{name}: fmi2GetString with nvr = 0 wrote a value"
+        );
+        let unknown = ["unknown value reference 0"];
+        let mut b1: c_int = 0;
+        let mut s1: Fmi2String = ptr::null();
+        // SAFETY (the four calls): a live component, one-element arrays.
+        refused(&c, "fmi2GetBoolean(vr = 0)", &unknown, || unsafe {
+            (f.get_boolean)(c.c, vr.as_ptr(), 1, &mut b1)
+        });
+        refused(&c, "fmi2SetBoolean(vr = 0)", &unknown, || unsafe {
+            (f.set_boolean)(c.c, vr.as_ptr(), 1, &bt)
+        });
+        refused(&c, "fmi2GetString(vr = 0)", &unknown, || unsafe {
+            (f.get_string)(c.c, vr.as_ptr(), 1, &mut s1)
+        });
+        refused(&c, "fmi2SetString(vr = 0)", &unknown, || unsafe {
+            (f.set_string)(c.c, vr.as_ptr(), 1, &st)
+        });
+        c.ok(c.terminate(), "fmi2Terminate");
+    }
+}
+
+// ---- FMU state -----------------------------------------------------------------------------
+
+const WARM_UP: usize = 30;
+const N: usize = 40;
+
+/// Get the state after a warm-up, run N steps, restore, run the same N steps: bitwise equal.
+/// Then serialize it, deserialize it into a fresh instance with the same parameters, set it
+/// there and run the same N steps: bitwise equal again. Returns the recorded continuation.
+fn save_restore_round_trip(m: &Model, params: &[P]) -> Record {
+    let o = m.outputs();
+    let a = m.instantiate("a");
+    a.initialize(params);
+    for k in 0..WARM_UP {
+        drive(&a, &o, k);
+    }
+    let saved = a.get_state();
+    let first: Record = (WARM_UP..WARM_UP + N).map(|k| drive(&a, &o, k)).collect();
+    a.ok(a.set_state(saved), "fmi2SetFMUstate");
+    let again: Record = (WARM_UP..WARM_UP + N).map(|k| drive(&a, &o, k)).collect();
+    assert_bitwise(
+        &first,
+        &again,
+        &o,
+        &format!("{}: after fmi2SetFMUstate", m.name),
+    );
+
+    let blob = a.serialize(saved);
+    let b = m.instantiate("b");
+    b.initialize(params);
+    let (s, restored) = b.deserialize(&blob);
+    b.ok(s, "fmi2DeSerializeFMUstate");
+    assert!(!restored.is_null());
+    assert_eq!(
+        b.serialize(restored),
+        blob,
+        "{}: serialize(deserialize(blob)) != blob",
+        m.name
+    );
+    b.ok(b.set_state(restored), "fmi2SetFMUstate (deserialized)");
+    let fresh: Record = (WARM_UP..WARM_UP + N).map(|k| drive(&b, &o, k)).collect();
+    assert_bitwise(
+        &first,
+        &fresh,
+        &o,
+        &format!("{}: deserialized on a fresh instance", m.name),
+    );
+    b.free_state(restored);
+    a.free_state(saved);
+    a.ok(a.terminate(), "fmi2Terminate");
+    b.ok(b.terminate(), "fmi2Terminate");
+    first
+}
+
+#[test]
+fn controller_mpc_state_save_restore_serialize() {
+    let m = Model::open(CONTROLLER);
+    let o = m.outputs();
+    let r = save_restore_round_trip(&m, &controller_kind(MPC));
+    let thrust = column(&r, &o, "T");
+    assert!(
+        thrust.iter().any(|t| *t != thrust[0]),
+        "the command must move over the run"
+    );
+}
+
+#[test]
+fn controller_mpc_dob_state_save_restore_serialize() {
+    let m = Model::open(CONTROLLER);
+    let o = m.outputs();
+    let r = save_restore_round_trip(&m, &controller_kind(MPC_DOB));
+    // The observer state is part of what must be saved: it must be active.
+    let d_hat: Vec<f64> = ["d_hat_x", "d_hat_y", "d_hat_z"]
+        .iter()
+        .flat_map(|n| column(&r, &o, n))
+        .collect();
+    assert!(
+        d_hat.iter().any(|d| *d != 0.0),
+        "mpc_dob: the disturbance estimate stays 0"
+    );
+}
+
+#[test]
+fn plant_dryden_state_save_restore_serialize() {
+    let m = Model::open(PLANT);
+    let o = m.outputs();
+    let r = save_restore_round_trip(&m, &dryden());
+    let wind = column(&r, &o, "wind_used_x");
+    assert!(
+        wind.iter().any(|w| *w != wind[0]),
+        "Dryden wind must vary over the run: {wind:?}"
+    );
+}
+
+#[test]
+fn corrupt_serialized_states_are_refused() {
+    for (name, params) in [
+        (CONTROLLER, controller_kind(MPC_DOB).to_vec()),
+        (PLANT, dryden().to_vec()),
+    ] {
+        let m = Model::open(name);
+        let o = m.outputs();
+        let a = m.instantiate("a");
+        a.initialize(&params);
+        for k in 0..5 {
+            drive(&a, &o, k);
+        }
+        let saved = a.get_state();
+        let blob = a.serialize(saved);
+        // The versioned format of fmi2-export (fmu/fmi2-export/src/fmu_state.rs): 8 bytes
+        // magic, then the format version as a little-endian u32.
+        assert_eq!(&blob[..8], b"FMI2RSST", "{name}: serialized state magic");
+        assert_eq!(
+            u32::from_le_bytes(blob[8..12].try_into().unwrap()),
+            1,
+            "{name}: format version"
+        );
+
+        let b = m.instantiate("b");
+        b.initialize(&params);
+        let mut flipped_version = blob.clone();
+        flipped_version[8] ^= 0xff;
+        let mut flipped_payload = blob.clone();
+        // The last payload byte: just before the 8-byte checksum.
+        let last = blob.len() - 9;
+        flipped_payload[last] ^= 0x10;
+        let cases: [(&str, &[u8], &[&str]); 5] = [
+            ("truncated by 1 byte", &blob[..blob.len() - 1], &["size"]),
+            ("truncated to 10 bytes", &blob[..10], &["shorter"]),
+            ("flipped version byte", &flipped_version, &["version"]),
+            ("flipped payload byte", &flipped_payload, &["checksum"]),
+            ("empty", &[], &["serialized"]),
+        ];
+        for (what, bytes, needles) in cases {
+            let mark = b.mark();
+            let (s, state) = b.deserialize(bytes);
+            b.error(
+                s,
+                mark,
+                &format!("fmi2DeSerializeFMUstate({what})"),
+                needles,
+            );
+            assert!(
+                state.is_null(),
+                "{name}: {what}: a state was returned with fmi2Error"
+            );
+        }
+        // NULL bytes with a length, a buffer too small to serialize into, a NULL state to set.
+        let mut state: Fmi2FmuState = ptr::null_mut();
+        refused(&b, "fmi2DeSerializeFMUstate(NULL, 16)", &["NULL"], || {
+            // SAFETY: a live component; the NULL array is the point of the test.
+            unsafe { (m.f.deserialize_fmu_state)(b.c, ptr::null(), 16, &mut state) }
+        });
+        assert!(state.is_null());
+        let mut small = vec![0u8; blob.len() - 1];
+        refused(
+            &a,
+            "fmi2SerializeFMUstate(buffer 1 byte short)",
+            &["too small"],
+            || {
+                // SAFETY: small holds small.len() bytes.
+                unsafe {
+                    (m.f.serialize_fmu_state)(a.c, saved, small.as_mut_ptr().cast(), small.len())
+                }
+            },
+        );
+        refused(&b, "fmi2SetFMUstate(NULL)", &["NULL"], || {
+            b.set_state(ptr::null_mut())
+        });
+        // Nothing was touched by the refusals: b still steps from its own time 0.
+        b.ok(b.step(0.0, H), "fmi2DoStep after refused states");
+        a.free_state(saved);
+    }
+    // A state of the other FMU is refused by GUID.
+    let plant = Model::open(PLANT);
+    let ctrl = Model::open(CONTROLLER);
+    let p = plant.instantiate("p");
+    p.initialize(&[]);
+    let ps = p.get_state();
+    let blob = p.serialize(ps);
+    p.free_state(ps);
+    let c = ctrl.instantiate("c");
+    c.initialize(&[]);
+    let mark = c.mark();
+    let (s, st) = c.deserialize(&blob);
+    c.error(s, mark, "fmi2DeSerializeFMUstate(plant state)", &["GUID"]);
+    assert!(st.is_null());
+}
+
+// ---- reset ---------------------------------------------------------------------------------
+
+fn reset_reproduces_first_run(m: &Model, params: &[P], start_values: &[P]) {
+    let o = m.outputs();
+    let c = m.instantiate("reset");
+    c.initialize(params);
+    let first: Record = (0..100).map(|k| drive(&c, &o, k)).collect();
+    c.ok(c.terminate(), "fmi2Terminate");
+    c.ok(c.reset(), "fmi2Reset");
+    // Back to the just-instantiated state with the start values.
+    c.ok(
+        c.setup(0.0, Some(10.0)),
+        "fmi2SetupExperiment after fmi2Reset",
+    );
+    c.ok(c.enter(), "fmi2EnterInitializationMode after fmi2Reset");
+    for p in start_values {
+        match *p {
+            P::R(n, v) => assert_eq!(c.get_r(n), v, "{}: {n} after fmi2Reset", m.name),
+            P::I(n, v) => assert_eq!(c.get_i(n), v, "{}: {n} after fmi2Reset", m.name),
+        }
+    }
+    c.set_params(params);
+    c.ok(c.exit(), "fmi2ExitInitializationMode after fmi2Reset");
+    let second: Record = (0..100).map(|k| drive(&c, &o, k)).collect();
+    assert_bitwise(
+        &first,
+        &second,
+        &o,
+        &format!("{}: run after fmi2Reset", m.name),
+    );
+    // Reset also from the middle of a run (StepComplete), not only after fmi2Terminate.
+    c.ok(c.reset(), "fmi2Reset from StepComplete");
+    c.initialize(params);
+    let third: Record = (0..100).map(|k| drive(&c, &o, k)).collect();
+    assert_bitwise(
+        &first,
+        &third,
+        &o,
+        &format!("{}: run after a mid-run fmi2Reset", m.name),
+    );
+}
+
+#[test]
+fn controller_reset_reproduces_the_first_run() {
+    let m = Model::open(CONTROLLER);
+    let params = [
+        P::I("controller", MPC_DOB),
+        P::R("model_m", 0.52),
+        P::I("att_Np", 14),
+    ];
+    let starts = [
+        P::I("controller", MPC),
+        P::R("model_m", 0.5),
+        P::R("x", 0.0),
+        P::R("z", 5.0),
+    ];
+    reset_reproduces_first_run(&m, &params, &starts);
+}
+
+#[test]
+fn plant_reset_reproduces_the_first_run() {
+    let m = Model::open(PLANT);
+    let starts = [
+        P::I("wind_model", 1),
+        P::I("wind_seed", 1),
+        P::R("T", HOVER_T),
+        P::R("z0", 5.0),
+    ];
+    reset_reproduces_first_run(&m, &dryden(), &starts);
+}
+
+// ---- several instances, several threads ----------------------------------------------------
+
+const STEPS: usize = 100;
+
+fn controller_a() -> Vec<P> {
+    controller_kind(MPC).to_vec()
+}
+fn controller_b() -> Vec<P> {
+    controller_kind(PID).to_vec()
+}
+fn plant_a() -> Vec<P> {
+    let mut p = dryden().to_vec();
+    p.push(P::R("m", 0.5));
+    p
+}
+fn plant_b() -> Vec<P> {
+    let mut p = dryden().to_vec();
+    p.push(P::R("m", 0.6));
+    p
+}
+
+/// Two instances alive at once, stepped alternately: each gives its own result, equal bitwise
+/// to the same run alone, and the two differ.
+fn two_instances_interleaved(m: &Model, pa: &[P], pb: &[P]) -> (Record, Record) {
+    let o = m.outputs();
+    let alone_a = run(m, pa, STEPS);
+    let alone_b = run(m, pb, STEPS);
+    assert_bitwise(
+        &alone_a,
+        &run(m, pa, STEPS),
+        &o,
+        &format!("{}: A run twice", m.name),
+    );
+    let a = m.instantiate("A");
+    let b = m.instantiate("B");
+    a.initialize(pa);
+    b.initialize(pb);
+    let mut ra = Vec::new();
+    let mut rb = Vec::new();
+    for k in 0..STEPS {
+        ra.push(drive(&a, &o, k));
+        rb.push(drive(&b, &o, k));
+    }
+    assert_bitwise(
+        &alone_a,
+        &ra,
+        &o,
+        &format!("{}: A interleaved with B", m.name),
+    );
+    assert_bitwise(
+        &alone_b,
+        &rb,
+        &o,
+        &format!("{}: B interleaved with A", m.name),
+    );
+    assert_ne!(
+        ra, rb,
+        "{}: different parameters gave identical runs",
+        m.name
+    );
+    for l in a.env.lines() {
+        assert_eq!(
+            l.instance, "A",
+            "A's log got a line of another instance: {l:?}"
+        );
+    }
+    for l in b.env.lines() {
+        assert_eq!(
+            l.instance, "B",
+            "B's log got a line of another instance: {l:?}"
+        );
+    }
+    (alone_a, alone_b)
+}
+
+#[test]
+fn two_controller_instances_mpc_and_pid() {
+    let m = Model::open(CONTROLLER);
+    let o = m.outputs();
+    let (a, b) = two_instances_interleaved(&m, &controller_a(), &controller_b());
+    assert_ne!(
+        column(&a, &o, "T"),
+        column(&b, &o, "T"),
+        "mpc and pid gave the same thrust"
+    );
+}
+
+#[test]
+fn two_plant_instances_with_different_masses() {
+    let m = Model::open(PLANT);
+    let o = m.outputs();
+    let (a, b) = two_instances_interleaved(&m, &plant_a(), &plant_b());
+    let (za, zb) = (column(&a, &o, "z"), column(&b, &o, "z"));
+    // The same thrust lifts the lighter vehicle more.
+    assert!(
+        za[STEPS - 1] > zb[STEPS - 1] + 0.01,
+        "z: {} vs {}",
+        za[STEPS - 1],
+        zb[STEPS - 1]
+    );
+}
+
+/// Each thread its own instance of the same loaded binary, all running at once: the results
+/// are bitwise those of the single-threaded runs.
+#[test]
+fn instances_on_several_threads_match_single_threaded_runs() {
+    let ctrl = Model::open(CONTROLLER);
+    let plant = Model::open(PLANT);
+    let jobs: Vec<(&Model, Vec<P>)> = vec![
+        (&ctrl, controller_a()),
+        (&ctrl, controller_b()),
+        (&ctrl, controller_kind(MPC_DOB).to_vec()),
+        (&plant, plant_a()),
+        (&plant, plant_b()),
+    ];
+    let single: Vec<Record> = jobs.iter().map(|(m, p)| run(m, p, STEPS)).collect();
+    let threaded: Vec<Record> = std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .iter()
+            .map(|(m, p)| s.spawn(move || run(m, p, STEPS)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (i, ((m, p), (a, b))) in jobs.iter().zip(single.iter().zip(&threaded)).enumerate() {
+        assert_bitwise(
+            a,
+            b,
+            &m.outputs(),
+            &format!("{} job {i} {p:?} on a thread", m.name),
+        );
+    }
+}
+
+// ---- error paths ---------------------------------------------------------------------------
+
+#[test]
+fn illegal_call_sequences_are_refused_with_a_log_line() {
+    for (name, fixed) in [(CONTROLLER, "model_m"), (PLANT, "m")] {
+        let m = Model::open(name);
+        let c = m.instantiate("sequence");
+        let seq = ["illegal call sequence"];
+        let mark = c.mark();
+        let s = c.step(0.0, H);
+        c.error(s, mark, "fmi2DoStep right after fmi2Instantiate", &seq);
+        let mark = c.mark();
+        let s = c.get_real(&[m.vr(fixed)]).0;
+        c.error(
+            s,
+            mark,
+            "fmi2GetReal before fmi2EnterInitializationMode",
+            &seq,
+        );
+        c.ok(c.setup(0.0, Some(10.0)), "fmi2SetupExperiment");
+        let mark = c.mark();
+        let s = c.exit();
+        c.error(
+            s,
+            mark,
+            "fmi2ExitInitializationMode before fmi2EnterInitializationMode",
+            &seq,
+        );
+        c.ok(c.enter(), "fmi2EnterInitializationMode");
+        let mark = c.mark();
+        let s = c.enter();
+        c.error(s, mark, "fmi2EnterInitializationMode twice", &seq);
+        let mark = c.mark();
+        let s = c.setup(0.0, Some(10.0));
+        c.error(s, mark, "fmi2SetupExperiment in initialization mode", &seq);
+        let mark = c.mark();
+        let s = c.step(0.0, H);
+        c.error(s, mark, "fmi2DoStep in initialization mode", &seq);
+        c.ok(c.exit(), "fmi2ExitInitializationMode");
+        // A fixed parameter after initialization: refused, value kept; an input is fine.
+        let before = c.get_r(fixed);
+        let mark = c.mark();
+        let s = c.set_real(&[m.vr(fixed)], &[0.7]);
+        c.error(
+            s,
+            mark,
+            &format!("fmi2SetReal({fixed}) after initialization"),
+            &[&format!("'{fixed}'"), "illegal call sequence", "fixed"],
+        );
+        assert_eq!(
+            c.get_r(fixed),
+            before,
+            "{name}: refused set changed {fixed}"
+        );
+        let input = if name == CONTROLLER { "x" } else { "T" };
+        let v = c.get_r(input);
+        c.set_r(input, v);
+        c.ok(c.step(0.0, H), "fmi2DoStep");
+        c.ok(c.terminate(), "fmi2Terminate");
+        let mark = c.mark();
+        let s = c.step(H, H);
+        c.error(s, mark, "fmi2DoStep after fmi2Terminate", &seq);
+        let mark = c.mark();
+        let s = c.terminate();
+        c.error(s, mark, "fmi2Terminate twice", &seq);
+    }
+}
+
+#[test]
+fn unknown_value_references_and_null_arrays_are_refused() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let c = m.instantiate("args");
+        c.initialize(&[]);
+        let bad = 999_999u32;
+        let good = m.vr("x");
+        let unknown = ["unknown value reference 999999"];
+        refused(&c, "fmi2GetReal(unknown)", &unknown, || {
+            c.get_real(&[bad]).0
+        });
+        refused(&c, "fmi2GetReal(good, unknown)", &unknown, || {
+            c.get_real(&[good, bad]).0
+        });
+        refused(&c, "fmi2SetReal(unknown)", &unknown, || {
+            c.set_real(&[bad], &[1.0])
+        });
+        refused(&c, "fmi2GetInteger(unknown)", &unknown, || {
+            c.get_integer(&[bad]).0
+        });
+        refused(&c, "fmi2SetInteger(unknown)", &unknown, || {
+            c.set_integer(&[bad], &[1])
+        });
+        // A Real value reference is not an Integer one (the FMUs number the types apart).
+        let real_only = (0..10_000u32)
+            .find(|vr| {
+                let d = m.fmu.model_description();
+                d.variable_by_vr(VarType::Real, *vr).is_some()
+                    && d.variable_by_vr(VarType::Integer, *vr).is_none()
+            })
+            .expect("a Real value reference not used by an Integer variable");
+        refused(
+            &c,
+            "fmi2GetInteger(a Real-only VR)",
+            &["unknown value reference"],
+            || c.get_integer(&[real_only]).0,
+        );
+
+        let f = &m.f;
+        let vr = [good];
+        let ivr = [m.vr(if name == CONTROLLER {
+            "att_status"
+        } else {
+            "wind_seed"
+        })];
+        let mut r = [0.0f64];
+        let mut i: [c_int; 1] = [0];
+        let null = ["NULL"];
+        // SAFETY (every call below): a live component; the NULL array is the point of the test,
+        // every other array holds nvr = 1 element.
+        refused(&c, "fmi2GetReal(value NULL, nvr 1)", &null, || unsafe {
+            (f.get_real)(c.c, vr.as_ptr(), 1, ptr::null_mut())
+        });
+        refused(&c, "fmi2GetReal(vr NULL, nvr 1)", &null, || unsafe {
+            (f.get_real)(c.c, ptr::null(), 1, r.as_mut_ptr())
+        });
+        refused(&c, "fmi2SetReal(value NULL, nvr 1)", &null, || unsafe {
+            (f.set_real)(c.c, vr.as_ptr(), 1, ptr::null())
+        });
+        refused(&c, "fmi2SetReal(vr NULL, nvr 1)", &null, || unsafe {
+            (f.set_real)(c.c, ptr::null(), 1, r.as_ptr())
+        });
+        refused(&c, "fmi2GetInteger(value NULL, nvr 1)", &null, || unsafe {
+            (f.get_integer)(c.c, ivr.as_ptr(), 1, ptr::null_mut())
+        });
+        refused(&c, "fmi2GetInteger(vr NULL, nvr 1)", &null, || unsafe {
+            (f.get_integer)(c.c, ptr::null(), 1, i.as_mut_ptr())
+        });
+        refused(&c, "fmi2SetInteger(value NULL, nvr 1)", &null, || unsafe {
+            (f.set_integer)(c.c, ivr.as_ptr(), 1, ptr::null())
+        });
+        refused(&c, "fmi2SetInteger(vr NULL, nvr 1)", &null, || unsafe {
+            (f.set_integer)(c.c, ptr::null(), 1, i.as_ptr())
+        });
+        // After the refusals the instance is intact.
+        c.ok(c.step(0.0, H), "fmi2DoStep after refused calls");
+    }
+}
+
+#[test]
+fn null_component_is_refused() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let f = &m.f;
+        let null: Fmi2Component = ptr::null_mut();
+        let vr = [0u32];
+        let mut r = [0.0f64];
+        let mut state: Fmi2FmuState = ptr::null_mut();
+        // SAFETY: a NULL component must be detected before anything is dereferenced.
+        let statuses = unsafe {
+            [
+                (
+                    "fmi2SetupExperiment",
+                    (f.setup_experiment)(null, FMI2_FALSE, 0.0, 0.0, FMI2_FALSE, 0.0),
+                ),
+                (
+                    "fmi2EnterInitializationMode",
+                    (f.enter_initialization_mode)(null),
+                ),
+                (
+                    "fmi2ExitInitializationMode",
+                    (f.exit_initialization_mode)(null),
+                ),
+                ("fmi2DoStep", (f.do_step)(null, 0.0, H, FMI2_TRUE)),
+                (
+                    "fmi2GetReal",
+                    (f.get_real)(null, vr.as_ptr(), 1, r.as_mut_ptr()),
+                ),
+                (
+                    "fmi2SetReal",
+                    (f.set_real)(null, vr.as_ptr(), 1, r.as_ptr()),
+                ),
+                ("fmi2Terminate", (f.terminate)(null)),
+                ("fmi2Reset", (f.reset)(null)),
+                (
+                    "fmi2SetDebugLogging",
+                    (f.set_debug_logging)(null, FMI2_TRUE, 0, ptr::null()),
+                ),
+                ("fmi2GetFMUstate", (f.get_fmu_state)(null, &mut state)),
+            ]
+        };
+        for (call, s) in statuses {
+            assert_eq!(s, ERROR, "{name}: {call}(NULL component) returned {s}");
+        }
+        assert!(state.is_null());
+        // SAFETY: freeing NULL must be a no-op.
+        unsafe { (f.free_instance)(null) };
+    }
+}
+
+#[test]
+fn instantiate_refuses_wrong_guid_fmu_type_and_name() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let wrong = c"{00000000-0000-0000-0000-000000000000}";
+        /// What is wrong, instance name, fmuType, GUID, expected words of the log line.
+        type Case<'a> = (&'a str, Option<&'a str>, c_int, &'a CStr, &'a [&'a str]);
+        let cases: [Case<'_>; 4] = [
+            (
+                "wrong GUID",
+                Some("i"),
+                FMI2_CO_SIMULATION,
+                wrong,
+                &["GUID", "00000000-0000"],
+            ),
+            (
+                "fmi2ModelExchange",
+                Some("i"),
+                FMI2_MODEL_EXCHANGE,
+                &m.guid,
+                &["ModelExchange"],
+            ),
+            ("fmuType 7", Some("i"), 7, &m.guid, &["fmuType"]),
+            (
+                "empty instance name",
+                Some(""),
+                FMI2_CO_SIMULATION,
+                &m.guid,
+                &["instanceName"],
+            ),
+        ];
+        for (what, inst, ty, guid, needles) in cases {
+            let (c, env) = m.instantiate_raw(inst, ty, guid, &m.resource_uri);
+            assert!(
+                c.is_null(),
+                "{name}: fmi2Instantiate with {what} returned an instance"
+            );
+            expect_logged(
+                &env.lines(),
+                name,
+                &format!("fmi2Instantiate({what})"),
+                needles,
+            );
+        }
+        // No callbacks at all, or no logger: NULL (nothing to log through).
+        // SAFETY: the NULL callbacks are the point of the test.
+        let c = unsafe {
+            (m.f.instantiate)(
+                c"i".as_ptr(),
+                FMI2_CO_SIMULATION,
+                m.guid.as_ptr(),
+                m.resource_uri.as_ptr(),
+                ptr::null(),
+                FMI2_FALSE,
+                FMI2_FALSE,
+            )
+        };
+        assert!(c.is_null(), "{name}: fmi2Instantiate with NULL callbacks");
+        let no_logger = Fmi2CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: ptr::null_mut(),
+        };
+        // SAFETY: valid pointers for the call.
+        let c = unsafe {
+            (m.f.instantiate)(
+                c"i".as_ptr(),
+                FMI2_CO_SIMULATION,
+                m.guid.as_ptr(),
+                m.resource_uri.as_ptr(),
+                &no_logger,
+                FMI2_FALSE,
+                FMI2_FALSE,
+            )
+        };
+        assert!(c.is_null(), "{name}: fmi2Instantiate with a NULL logger");
+    }
+}
+
+#[test]
+fn nan_inputs_are_refused() {
+    for (name, input) in [(CONTROLLER, "x"), (PLANT, "T")] {
+        let m = Model::open(name);
+        let c = m.instantiate("nan");
+        c.initialize(&[]);
+        let before = c.get_r(input);
+        for v in [f64::NAN, f64::INFINITY] {
+            let mark = c.mark();
+            let s = c.set_real(&[m.vr(input)], &[v]);
+            c.error(
+                s,
+                mark,
+                &format!("fmi2SetReal({input} = {v})"),
+                &[input, "finite"],
+            );
+            assert_eq!(
+                c.get_r(input).to_bits(),
+                before.to_bits(),
+                "{name}: {input} took the refused value"
+            );
+        }
+        c.ok(c.step(0.0, H), "fmi2DoStep after the refused NaN");
+    }
+}
+
+#[test]
+fn controller_refuses_a_step_that_is_not_a_multiple_of_the_sample_period() {
+    let m = Model::open(CONTROLLER);
+    // Multiples are fine: 0.02 runs two controller ticks.
+    let ok = m.instantiate("h-ok");
+    ok.initialize(&[]);
+    ok.ok(ok.step(0.0, 0.02), "fmi2DoStep(0, 0.02)");
+    ok.ok(ok.step(0.02, 0.01), "fmi2DoStep(0.02, 0.01)");
+    for h in [0.015, 0.005] {
+        let c = m.instantiate("h");
+        c.initialize(&[]);
+        let mark = c.mark();
+        let s = c.step(0.0, h);
+        let msg = c.error(
+            s,
+            mark,
+            &format!("fmi2DoStep(0, {h})"),
+            &["sample_period", "multiple"],
+        );
+        assert!(
+            msg.contains(&h.to_string()),
+            "the message does not name h = {h}: {msg}"
+        );
+    }
+}
+
+#[test]
+fn controller_refuses_inconsistent_parameters_at_exit_initialization() {
+    let m = Model::open(CONTROLLER);
+    let cases: [(&str, Vec<P>, &[&str]); 4] = [
+        (
+            "att_Np = 5 with tq_Np = 8",
+            vec![P::I("att_Np", 5), P::I("tq_Np", 8)],
+            &["attitude horizon 5", "torque horizon 8"],
+        ),
+        (
+            "model_m = -1",
+            vec![P::R("model_m", -1.0)],
+            &["model_", "-1"],
+        ),
+        (
+            "wp3_t = 1.0 (unsorted)",
+            vec![P::R("wp3_t", 1.0)],
+            &["increasing"],
+        ),
+        (
+            "controller with its paper tuning and att_Np = 8",
+            vec![P::I("tuning", 2), P::I("att_Np", 8)],
+            &["horizon"],
+        ),
+    ];
+    for (what, params, needles) in cases {
+        let c = m.instantiate("inconsistent");
+        c.ok(c.setup(0.0, Some(10.0)), "fmi2SetupExperiment");
+        c.ok(c.enter(), "fmi2EnterInitializationMode");
+        c.set_params(&params);
+        let mark = c.mark();
+        let s = c.exit();
+        let msg = c.error(
+            s,
+            mark,
+            &format!("fmi2ExitInitializationMode({what})"),
+            needles,
+        );
+        assert!(msg.contains("fmi2ExitInitializationMode"), "{what}: {msg}");
+        // The instance did not start: stepping is refused.
+        let mark = c.mark();
+        let s = c.step(0.0, H);
+        c.error(
+            s,
+            mark,
+            &format!("fmi2DoStep after the refused init ({what})"),
+            &["illegal call sequence"],
+        );
+    }
+}
+
+#[test]
+fn unsupported_functions_return_error_with_a_reason() {
+    for name in [CONTROLLER, PLANT] {
+        let m = Model::open(name);
+        let c = m.instantiate("unsupported");
+        c.initialize(&[]);
+        let f = &m.f;
+        let vr = [m.vr("x")];
+        let order: [c_int; 1] = [1];
+        let mut v = [0.0f64];
+        let dv = [1.0f64];
+        let mut st: c_int = 0;
+        // SAFETY (every call below): a live component and one-element arrays.
+        refused(
+            &c,
+            "fmi2GetDirectionalDerivative",
+            &["fmi2GetDirectionalDerivative", "not supported"],
+            || unsafe {
+                (f.get_directional_derivative)(
+                    c.c,
+                    vr.as_ptr(),
+                    1,
+                    vr.as_ptr(),
+                    1,
+                    dv.as_ptr(),
+                    v.as_mut_ptr(),
+                )
+            },
+        );
+        refused(
+            &c,
+            "fmi2GetRealOutputDerivatives",
+            &["fmi2GetRealOutputDerivatives", "not supported"],
+            || unsafe {
+                (f.get_real_output_derivatives)(c.c, vr.as_ptr(), 1, order.as_ptr(), v.as_mut_ptr())
+            },
+        );
+        refused(
+            &c,
+            "fmi2SetRealInputDerivatives",
+            &["fmi2SetRealInputDerivatives", "not supported"],
+            || unsafe {
+                (f.set_real_input_derivatives)(c.c, vr.as_ptr(), 1, order.as_ptr(), dv.as_ptr())
+            },
+        );
+        refused(
+            &c,
+            "fmi2CancelStep",
+            &["fmi2CancelStep", "illegal call sequence"],
+            || unsafe { (f.cancel_step)(c.c) },
+        );
+        refused(
+            &c,
+            "fmi2GetStatus(fmi2DoStepStatus)",
+            &["fmi2GetStatus"],
+            || unsafe { (f.get_status)(c.c, 0, &mut st) },
+        );
+        // The supported status queries.
+        let mut t = -1.0;
+        let mut term: c_int = 7;
+        // SAFETY: a live component, valid out pointers.
+        let (s1, s2) = unsafe {
+            (
+                (f.get_real_status)(c.c, 2, &mut t),
+                (f.get_boolean_status)(c.c, 3, &mut term),
+            )
+        };
+        assert_eq!(
+            (s1, s2),
+            (OK, OK),
+            "{name}: fmi2GetRealStatus / fmi2GetBooleanStatus"
+        );
+        assert_eq!(
+            (t, term),
+            (0.0, FMI2_FALSE),
+            "{name}: last successful time / terminated at t = 0"
+        );
+    }
+}
