@@ -35,16 +35,25 @@ pub struct PlotBounds {
 fn ensure_font() -> Result<(), String> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
-        let path = FONT_CANDIDATES
-            .iter()
-            .find(|p| Path::new(p).exists())
-            .ok_or_else(|| {
-                format!(
-                    "figures: no TTF font found (looked for {}); install fonts-dejavu-core",
-                    FONT_CANDIDATES.join(", ")
-                )
-            })?;
-        let bytes = std::fs::read(path).map_err(|e| format!("figures: {path}: {e}"))?;
+        let mut candidates: Vec<PathBuf> = FONT_CANDIDATES.iter().map(PathBuf::from).collect();
+        // matplotlib in the project's venv ships the same font.
+        let lib = crate::package::workspace_root().join(".venv/lib");
+        if let Ok(rd) = std::fs::read_dir(&lib) {
+            for e in rd.flatten() {
+                candidates.push(
+                    e.path()
+                        .join("site-packages/matplotlib/mpl-data/fonts/ttf/DejaVuSans.ttf"),
+                );
+            }
+        }
+        let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
+            format!(
+                "figures: no TTF font found (looked for {} and matplotlib's in .venv); install fonts-dejavu-core",
+                FONT_CANDIDATES.join(", ")
+            )
+        })?;
+        let path = path.display().to_string();
+        let bytes = std::fs::read(&path).map_err(|e| format!("figures: {path}: {e}"))?;
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
             .map_err(|_| format!("figures: {path} is not a usable font"))

@@ -290,19 +290,22 @@ fn run_specs(
     let steps = system.steps();
     let pb = bar(cli, (specs.len() * steps) as u64, "study");
     let tick = |_: usize, _: usize| pb.inc(1);
+    let masters: sweep::PerThread<Result<Master, String>> = sweep::PerThread::default();
     let results: Vec<RunResult> = specs
         .par_iter()
-        .map_init(
-            || Master::new(&system).map_err(|e| e.to_string()),
-            |m, spec| match m {
-                Ok(m) => study::run(m, spec, &[], Some(&tick)),
-                Err(e) => Err(Box::new(StudyFailure {
-                    spec: spec.clone(),
-                    error: e.clone(),
-                    table: Default::default(),
-                })),
-            },
-        )
+        .map(|spec| {
+            masters.with(
+                || Master::new(&system).map_err(|e| e.to_string()),
+                |m| match m {
+                    Ok(m) => study::run(m, spec, &[], Some(&tick)),
+                    Err(e) => Err(Box::new(StudyFailure {
+                        spec: spec.clone(),
+                        error: e.clone(),
+                        table: Default::default(),
+                    })),
+                },
+            )
+        })
         .collect();
     pb.finish_and_clear();
     Ok(results)

@@ -643,3 +643,109 @@ pub fn write_results(dir: &Path, runs: &[StudyRun]) -> Result<Vec<PathBuf>, Stri
     }
     Ok(written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NAMES: [&str; 30] = [
+        "time",
+        "x",
+        "y",
+        "z",
+        "vx",
+        "vy",
+        "vz",
+        "phi",
+        "theta",
+        "psi",
+        "p",
+        "q",
+        "r",
+        "x_ref",
+        "y_ref",
+        "z_ref",
+        "T",
+        "tau_phi",
+        "tau_theta",
+        "tau_psi",
+        "phi_star",
+        "theta_star",
+        "tau_prime_phi",
+        "tau_prime_theta",
+        "tau_prime_psi",
+        "step_time",
+        "att_status",
+        "tq_status",
+        "unused_a",
+        "unused_b",
+    ];
+
+    fn table(rows: &[(f64, f64, f64)]) -> Table {
+        // (x, T, att_status) per row; everything else at rest.
+        let mut t = Table::new(NAMES.iter().map(|s| s.to_string()).collect());
+        for (k, (x, thrust, status)) in rows.iter().enumerate() {
+            let mut r = vec![0.0; NAMES.len()];
+            r[0] = k as f64 * STEP;
+            r[1] = *x;
+            r[3] = 5.0;
+            r[15] = 5.0;
+            r[16] = *thrust;
+            r[26] = *status;
+            r[27] = -1.0;
+            t.push(r);
+        }
+        t
+    }
+
+    #[test]
+    fn samples_map_the_columns() {
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (0.1, 5.0, 2.0)])).unwrap();
+        assert!(end.is_none());
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[1].pos, [0.1, 0.0, 5.0]);
+        assert_eq!(s[1].pos_ref, [0.0, 0.0, 5.0]);
+        assert_eq!(s[1].thrust, 5.0);
+        assert!(!s[0].solver_failed && s[1].solver_failed);
+        assert_eq!(s[1].tau_prime, Some([0.0; 3]));
+        assert_eq!(s[1].t, STEP);
+    }
+
+    #[test]
+    fn divergence_ends_the_samples_like_the_in_process_study() {
+        // A non-finite state ends them before its row.
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (f64::NAN, 4.9, 0.0)])).unwrap();
+        assert_eq!(s.len(), 1);
+        assert_eq!(end.unwrap().0, STEP);
+        // So does a position error above DIVERGED_ERR ...
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (2e3, 4.9, 0.0)])).unwrap();
+        assert_eq!(s.len(), 1);
+        assert!(end.unwrap().1.contains("position error"));
+        // ... and a non-finite command.
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (0.0, f64::INFINITY, 0.0)])).unwrap();
+        assert_eq!(s.len(), 1);
+        assert_eq!(end.unwrap().1, "non-finite command");
+    }
+
+    #[test]
+    fn missing_columns_are_named() {
+        let t = Table::new(vec!["time".into(), "x".into()]);
+        assert!(samples_of(&t).unwrap_err().contains("no column 'y'"));
+    }
+
+    #[test]
+    fn specs_select_the_fmu_parameters() {
+        let s = RunSpec::new(2, "pid", "paper").unwrap();
+        assert_eq!(s.label(), "s2_pid_paper");
+        let o = s.overrides();
+        assert_eq!(
+            o[0],
+            (VarRef::new("controller", "controller"), Literal::Int(3))
+        );
+        assert_eq!(o[1], (VarRef::new("controller", "tuning"), Literal::Int(2)));
+        assert_eq!(o[2], (VarRef::new("plant", "wind_model"), Literal::Int(3)));
+        assert!(RunSpec::new(1, "mpc", "fast").is_err());
+        assert!(RunSpec::new(1, "nn", "default").is_err());
+        assert_eq!(paper_bounds().dtaup, 0.1 * DEG);
+    }
+}

@@ -7,6 +7,7 @@
 //! worker with its own opened FMUs.
 
 use std::path::Path;
+use std::sync::Mutex;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -16,6 +17,34 @@ use study_metrics::Metrics;
 use crate::master::{Master, Progress};
 use crate::study::{self, RunSpec, StudyFmus};
 use crate::system::{Literal, VarRef};
+
+/// One value per rayon worker thread, made on first use in that thread (each worker opens its
+/// own FMUs once, however rayon splits the work).
+pub struct PerThread<T> {
+    slots: Vec<Mutex<Option<T>>>,
+}
+
+impl<T> Default for PerThread<T> {
+    fn default() -> Self {
+        // One slot per worker of the current pool, plus one for a caller outside it.
+        Self {
+            slots: (0..=rayon::current_num_threads())
+                .map(|_| Mutex::new(None))
+                .collect(),
+        }
+    }
+}
+
+impl<T> PerThread<T> {
+    pub fn with<R>(&self, init: impl FnOnce() -> T, f: impl FnOnce(&mut T) -> R) -> R {
+        let last = self.slots.len() - 1;
+        let i = rayon::current_thread_index().map_or(last, |i| i.min(last));
+        let mut slot = self.slots[i]
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        f(slot.get_or_insert_with(init))
+    }
+}
 
 /// The wind of one draw.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -158,12 +187,13 @@ pub fn run(
         .into_iter()
         .flat_map(|d| opts.controllers.iter().map(move |c| (d, c.clone())))
         .collect();
+    let masters: PerThread<Result<Master, String>> = PerThread::default();
     let rows = jobs
         .par_iter()
-        .map_init(
-            || Master::new(&system).map_err(|e| e.to_string()),
-            |master, (draw, controller)| {
-                let result = match master {
+        .map(|(draw, controller)| {
+            let result = masters.with(
+                || Master::new(&system).map_err(|e| e.to_string()),
+                |master| match master {
                     Err(e) => Err(e.clone()),
                     Ok(m) => {
                         let spec =
@@ -171,19 +201,19 @@ pub fn run(
                         let none: Option<Progress> = None;
                         study::run(m, &spec, &draw.overrides(&nominal), none).map_err(|f| f.error)
                     }
-                };
-                if let Some(p) = progress {
-                    p();
-                }
-                let diverged = result.as_ref().is_ok_and(|r| r.diverged.is_some());
-                SweepRow {
-                    draw: *draw,
-                    controller: controller.clone(),
-                    result: result.map(|r| r.metrics),
-                    diverged,
-                }
-            },
-        )
+                },
+            );
+            if let Some(p) = progress {
+                p();
+            }
+            let diverged = result.as_ref().is_ok_and(|r| r.diverged.is_some());
+            SweepRow {
+                draw: *draw,
+                controller: controller.clone(),
+                result: result.map(|r| r.metrics),
+                diverged,
+            }
+        })
         .collect();
     Ok(rows)
 }
