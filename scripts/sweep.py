@@ -51,7 +51,7 @@ CSV_FIELDS = ["run", "controller", "tuning"] + CONDITION_FIELDS + list(METRIC_FI
 # ----------------------------------------------------------------------------------------------
 # Conditions
 
-def draw_conditions(n_runs: int, seed: int, winds=WIND_MODELS, mismatch: float = 0.1) -> list:
+def draw_conditions(n_runs: int, seed: int, winds=WIND_MODELS, mismatch: float = 0.05) -> list:
     """The conditions of runs 0..n_runs-1: a dict per run (9 draws per run, always in this order)."""
     rng = np.random.default_rng(seed)
     out = []
@@ -278,7 +278,9 @@ def main(argv=None) -> int:
     ap.add_argument("--controllers", default=",".join(cosim.CONTROLLERS), help="comma-separated (default all)")
     ap.add_argument("--tuning", choices=cosim.TUNINGS, default="default")
     ap.add_argument("--wind", default="gust,dryden", help="wind models to draw from (default gust,dryden)")
-    ap.add_argument("--mismatch", type=float, default=0.1, help="model factors in [1-x, 1+x] (default 0.1)")
+    ap.add_argument("--mismatch", type=float, default=0.05,
+                    help="model factors in [1-x, 1+x] (default 0.05: model_m beyond about +-8 %% puts hover "
+                         "outside the default T bounds [4.5, 5.5] N and the controller refuses to start)")
     ap.add_argument("--stop-time", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
     ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="use an existing Dask cluster")

@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import itertools
 import os
 import shutil
 import tempfile
 import threading
+import weakref
 import zipfile
 from dataclasses import dataclass
 from typing import Iterable, Sequence
@@ -187,6 +189,29 @@ def start_value(var: ModelVariable):
 # --------------------------------------------------------------------------------------------
 # Checked slave
 
+# fmpy's native logger proxy (it formats the variadic message) keeps ONE Python logger for the
+# whole process: the last one installed wins. So every instance installs the same function, and
+# the messages are dispatched by the componentEnvironment the FMU passes back with each of them.
+_LOG_TARGETS: dict = {}
+_LOG_IDS = itertools.count(1)
+
+
+def _dispatch_log(env, instance_name, status, category, message):
+    try:
+        ref = _LOG_TARGETS.get(env or 0)
+        slave = ref() if ref is not None else None
+        if slave is None:
+            return
+        label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
+        slave.log.append((label, (category or b"").decode("utf-8", "replace"),
+                          (message or b"").decode("utf-8", "replace")))
+    except Exception:  # an exception must never propagate into the FMU
+        pass
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
+
+
 def _fmt_t(t) -> str:
     return "" if t is None else f" at t = {t:.10g} s"
 
@@ -205,26 +230,20 @@ class Slave:
         self._instantiated = False
         self._terminated = False
 
-        def on_log(env, instance_name, status, category, message):
-            try:
-                label = STATUS_LABELS[status] if 0 <= status < len(STATUS_LABELS) else str(status)
-                self.log.append((label, (category or b"").decode("utf-8", "replace"),
-                                 (message or b"").decode("utf-8", "replace")))
-            except Exception:  # an exception must never propagate into the FMU
-                pass
-
+        self._log_id = next(_LOG_IDS)
+        _LOG_TARGETS[self._log_id] = weakref.ref(self)
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(on_log)
+        cb.logger = _LOGGER
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        cb.componentEnvironment = self._log_id
         try:
             # The native proxy formats the variadic message before it reaches Python.
             from fmpy.logging import addLoggerProxy
             addLoggerProxy(ctypes.byref(cb))
         except Exception as e:
             raise CosimError(f"{self.name}: cannot install fmpy's logger proxy: {e}") from None
-        self._callbacks = cb
-        self._on_log = on_log  # keep the callback alive as long as the instance
+        self._callbacks = cb  # must outlive the instance: the FMU keeps a copy of its pointers
         try:
             self.fmu = FMU2Slave(
                 guid=self.md.guid,
@@ -356,6 +375,7 @@ class Slave:
             self.fmu.freeInstance()
         except Exception:
             pass
+        _LOG_TARGETS.pop(self._log_id, None)
 
     def terminate(self) -> None:
         self.call("terminate", None, self.fmu.terminate)

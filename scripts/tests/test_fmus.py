@@ -50,22 +50,60 @@ def test_plant_hovers_standalone(plant_fmu):
 
 
 @pytest.mark.parametrize("controller", cosim.CONTROLLERS)
-def test_controller_commands_hover_with_inputs_held_at_the_start(controller_fmu, controller):
+def test_controller_starts_at_hover_with_inputs_held_at_the_start(controller_fmu, controller):
     s = starts(controller_fmu)
     hover = s["model_m"] * s["model_g"]
     code = cosim.ENUM_CODES["controller"][controller]
     res = fmpy.simulate_fmu(str(controller_fmu), stop_time=1.0, output_interval=H,
-                            start_values={"controller": code}, output=["T", "tau_phi", "tau_theta", "tau_psi"])
+                            start_values={"controller": code}, output=["T", "z_ref"])
     t = res["T"]
     assert len(t) == 101
-    # At rest on its reference, before it has acted, the command is hover (the previous input).
+    # Before it has acted, the command is the previous input: hover.
     assert abs(t[0] - hover) < 1e-9
-    # Held at the first waypoint, it stays near hover over the first second.
-    assert np.max(np.abs(t - hover)) < 0.01
+    # The reference starts at rest (SPEC §4) and has moved by < 0.1 mm after 0.3 s, so the first
+    # commands stay near hover. Later the held measurement falls behind the rising reference
+    # (z_ref gains 2 cm in 1 s) and the controller rightly climbs.
+    assert abs(res["z_ref"][30] - res["z_ref"][0]) < 1e-4
+    assert np.max(np.abs(t[:31] - hover)) < 0.01
     if controller in ("mpc", "mpc_dob"):
-        d_t_max = s["dT_max"]
-        steps = np.abs(np.diff(np.concatenate([[hover], t])))
-        assert np.max(steps) <= d_t_max * (1 + 1e-9), "the T rate bound is hard"
+        steps = np.abs(np.diff(t))  # t[0] is hover: the first change is against hover
+        assert np.max(steps) <= s["dT_max"] * (1 + 1e-9), "the T rate bound is hard"
+
+
+@pytest.mark.parametrize("controller", cosim.CONTROLLERS)
+def test_controller_on_a_resting_reference_commands_hover(controller_fmu, controller):
+    s = starts(controller_fmu)
+    hover = s["model_m"] * s["model_g"]
+    code = cosim.ENUM_CODES["controller"][controller]
+    # Two waypoints at the start point: the reference stays there, and so do the held inputs.
+    still = {"controller": code, "n_waypoints": 2, "wp2_x": s["wp1_x"], "wp2_y": s["wp1_y"],
+             "wp2_z": s["wp1_z"], "wp2_t": s["wp2_t"]}
+    res = fmpy.simulate_fmu(str(controller_fmu), stop_time=1.0, output_interval=H, start_values=still,
+                            output=["T", "tau_phi", "tau_theta", "tau_psi"])
+    assert abs(res["T"][0] - hover) < 1e-9
+    # Within the QP solvers' tolerance (about 1e-7 relative) of hover at every sample.
+    assert np.max(np.abs(res["T"] - hover)) < 1e-6
+    for name in ("tau_phi", "tau_theta", "tau_psi"):
+        assert np.max(np.abs(res[name])) < 1e-9, name
+
+
+def test_tuning_paper_sets_the_printed_tables(controller_fmu):
+    """docs/fmu-interface.md: the tuning sets the defaults of every bound and weight."""
+    from quadfmu.fmu import Slave
+    from quadfmu.metrics import BOUND_PARAMETERS, PAPER_BOUNDS
+
+    s = Slave(str(controller_fmu))
+    try:
+        s.setup_experiment(0.0, 10.0)
+        s.enter_initialization_mode()
+        s.set_value("tuning", 2)
+        s.exit_initialization_mode()
+        got = {k: s.get_value(p) for k, p in BOUND_PARAMETERS.items()}
+        assert got == PAPER_BOUNDS.as_dict()
+        assert s.get_value("att_Np") == 10 and s.get_value("tq_Np") == 8
+        assert s.get_value("tq_Qu_1") == 1.5
+    finally:
+        s.close()
 
 
 def test_fmu_coupling_reproduces_the_in_process_closed_loop(fmu_dir):
@@ -75,3 +113,25 @@ def test_fmu_coupling_reproduces_the_in_process_closed_loop(fmu_dir):
     r = cosim.run(1, "mpc", fmu_dir=fmu_dir)
     assert r.diverged is None
     assert abs(r.metrics["iae"] - ref["iae"]) <= 1e-9, (r.metrics["iae"], ref["iae"])
+
+
+def test_each_instance_gets_its_own_log_lines(controller_fmu, plant_fmu):
+    """fmpy's logger proxy is process-wide; messages must still reach the instance that sent them."""
+    from quadfmu.fmu import CosimError, Slave
+
+    ctrl, plant = Slave(str(controller_fmu)), Slave(str(plant_fmu))
+    try:
+        for s in (ctrl, plant):
+            s.setup_experiment(0.0, 10.0)
+            s.enter_initialization_mode()
+        ctrl.set_value("model_m", -1.0)
+        with pytest.raises(CosimError, match=r"^QuadController: exitInitializationMode failed: .*model_"):
+            ctrl.exit_initialization_mode()
+        assert plant.log == []
+        plant.set_value("m", -1.0)
+        with pytest.raises(CosimError, match=r"^Quadcopter: exitInitializationMode failed: .*'m'"):
+            plant.exit_initialization_mode()
+        assert len(ctrl.log) == 1
+    finally:
+        ctrl.close()
+        plant.close()

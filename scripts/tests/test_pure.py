@@ -70,7 +70,7 @@ def test_sweep_draws_are_deterministic_and_prefix_stable():
     for c in a:
         assert c["wind_model"] in ("gust", "dryden")
         for p in sweep.MISMATCH_PARAMETERS:
-            assert 0.9 <= c[f"f_{p[len('model_'):]}"] <= 1.1
+            assert 0.95 <= c[f"f_{p[len('model_'):]}"] <= 1.05
         if c["wind_model"] == "gust":
             assert 0.0 <= c["wind_vmax"] <= 25 / 3.6
             assert c["wind_dir_x"] ** 2 + c["wind_dir_y"] ** 2 == pytest.approx(1.0)
@@ -78,6 +78,8 @@ def test_sweep_draws_are_deterministic_and_prefix_stable():
             assert isinstance(c["wind_seed"], int) and 0.0 <= c["wind_intensity"] <= 1.5
     assert {c["wind_model"] for c in sweep.draw_conditions(40, seed=1)} == {"gust", "dryden"}
     assert {c["wind_model"] for c in sweep.draw_conditions(10, seed=1, winds=("dryden",))} == {"dryden"}
+    wide = sweep.draw_conditions(50, seed=1, mismatch=0.2)
+    assert max(c["f_m"] for c in wide) > 1.1 and min(c["f_m"] for c in wide) < 0.9
 
 
 def test_sweep_parameters_scale_the_nominal_model():

@@ -28,14 +28,15 @@ def script(name, *args, timeout=1800):
 
 
 def test_cosim_json_equals_harness_study(fmu_dir):
+    # The harness first: it repackages stale FMUs in target/fmu before its study.
+    theirs = {(str(r["scenario"]), r["controller"], r.get("tuning", "default")): r
+              for r in cargo_json("-p", "harness", "--", "study", "--json")}
     p = script("cosim.py", "--json", "--fmu-dir", str(fmu_dir))
     assert p.returncode == 0, p.stderr
     ours = [json.loads(x) for x in p.stdout.splitlines()]
     assert len(ours) == len(cosim.SCENARIOS) * len(cosim.CONTROLLERS)
     for rec in ours:
         assert list(rec) == ["scenario", "controller", "tuning", *cosim.METRIC_FIELDS]
-    theirs = {(str(r["scenario"]), r["controller"], r.get("tuning", "default")): r
-              for r in cargo_json("-p", "harness", "--", "study", "--json")}
     for rec in ours:
         key = (str(rec["scenario"]), rec["controller"], rec["tuning"])
         assert key in theirs, f"harness study has no run {key}"
