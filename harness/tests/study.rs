@@ -9,11 +9,26 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Mutex;
 
 use serde_json::Value;
 
 fn root() -> PathBuf {
     harness::package::workspace_root()
+}
+
+/// Packages the FMUs when missing or stale, once at a time (tests run in parallel).
+fn fmu_dir() -> PathBuf {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let _guard = LOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let root = root();
+    if harness::package::is_stale(&root).unwrap() {
+        harness::package::package(&harness::package::PackageOptions::new(root.clone()))
+            .unwrap_or_else(|e| panic!("packaging the FMUs: {e}"));
+    }
+    harness::package::fmu_dir(&root)
 }
 
 fn json_lines(stdout: &[u8], what: &str) -> Vec<serde_json::Map<String, Value>> {
@@ -80,6 +95,7 @@ fn close(a: &Value, b: &Value, tol: f64) -> bool {
     ignore = "release only: cargo test --release -p harness --test study"
 )]
 fn study_through_the_fmus_equals_the_in_process_study() {
+    fmu_dir();
     let root = root();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut failures = Vec::new();
@@ -139,4 +155,162 @@ fn study_through_the_fmus_equals_the_in_process_study() {
         "the FMU sources changed while the test ran: rerun it"
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+fn harness_cmd(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args(args)
+        .arg("--quiet")
+        .output()
+        .expect("run the harness binary")
+}
+
+/// The real FMUs in a TOML system: a step that is not a multiple of the controller's sample
+/// period is refused with a one-line error naming the FMU, the call and the time.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "release only: cargo test --release -p harness --test study"
+)]
+fn real_fmus_in_a_toml_system_and_a_refused_step() {
+    let fmus = fmu_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let system = |step: f64| {
+        let p = dir.path().join(format!("quad_{step}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "stop = 0.1\nstep = {step}\nconnect_by_name = true\n\
+                 bindings = [\"controller.x_ref -> plant.x0\"]\n\
+                 [[fmu]]\nname = \"controller\"\npath = \"{}\"\nparameters = {{ controller = \"lqr\" }}\n\
+                 [[fmu]]\nname = \"plant\"\npath = \"{}\"\nparameters = {{ wind_model = \"gust\" }}\n",
+                fmus.join("QuadController.fmu").display(),
+                fmus.join("Quadcopter.fmu").display()
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let out = harness_cmd(&["run", system(0.015).to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("controller: QuadController: fmi2DoStep failed at t = 0 s with fmi2Error"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("sample_period"), "{stderr}");
+
+    let csv = dir.path().join("ok.csv");
+    let out = harness_cmd(&[
+        "run",
+        system(0.02).to_str().unwrap(),
+        "--output",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for c in [
+        "\"time\"",
+        "\"T\"",
+        "\"x\"",
+        "\"x_ref\"",
+        "\"att_status\"",
+        "\"T_applied\"",
+    ] {
+        assert!(header.contains(&c), "{c} missing from {header:?}");
+    }
+    let times: Vec<&str> = lines.map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(times, ["0.0", "0.02", "0.04", "0.06", "0.08"]);
+}
+
+/// `harness simulate` and `fmpy simulate` on the packaged FMUs: the same CSV, except the
+/// controller's wall-clock columns.
+#[test]
+#[ignore = "needs fmpy in .venv (scripts/test creates it) and a release build: cargo test --release -p harness --test study -- --ignored"]
+fn simulate_real_fmus_like_fmpy() {
+    let python = root().join(".venv/bin/python");
+    assert!(
+        python.is_file(),
+        "{} missing: run scripts/test",
+        python.display()
+    );
+    let fmus = fmu_dir();
+    let dir = tempfile::tempdir().unwrap();
+    for (fmu, ours_args, py_args) in [
+        (
+            "Quadcopter.fmu",
+            vec!["--start-value", "wind_model=3"],
+            vec!["--start-values", "wind_model", "3"],
+        ),
+        (
+            "QuadController.fmu",
+            vec!["--stop-time", "0.3", "--start-value", "controller=3"],
+            vec!["--stop-time", "0.3", "--start-values", "controller", "3"],
+        ),
+    ] {
+        let path = fmus.join(fmu);
+        let ours = dir.path().join("ours.csv");
+        let theirs = dir.path().join("theirs.csv");
+        let mut a = vec![
+            "simulate",
+            path.to_str().unwrap(),
+            "--output",
+            ours.to_str().unwrap(),
+        ];
+        a.extend(&ours_args);
+        let out = harness_cmd(&a);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = Command::new(&python)
+            .args(["-m", "fmpy.cli", "simulate"])
+            .arg(&path)
+            .arg("--output-file")
+            .arg(&theirs)
+            .args(&py_args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let strip = |p: &Path| -> Vec<Vec<String>> {
+            let text = std::fs::read_to_string(p).unwrap();
+            let header: Vec<String> = text
+                .lines()
+                .next()
+                .unwrap()
+                .split(',')
+                .map(String::from)
+                .collect();
+            let wall: Vec<usize> = header
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| h.contains("solve_time") || h.contains("step_time"))
+                .map(|(i, _)| i)
+                .collect();
+            text.lines()
+                .map(|l| {
+                    l.split(',')
+                        .enumerate()
+                        .filter(|(i, _)| !wall.contains(i))
+                        .map(|(_, v)| v.to_string())
+                        .collect()
+                })
+                .collect()
+        };
+        let (a, b) = (strip(&ours), strip(&theirs));
+        assert_eq!(a.len(), b.len(), "{fmu}: row counts");
+        assert_eq!(a, b, "{fmu}");
+    }
 }
