@@ -2,6 +2,7 @@
 //! median and p99 over the closed-loop scenarios, plus heap allocations per step.
 //!
 //! `cargo bench -p quad-controller --bench controller_step` (add `-- --quick` for one pass).
+//! `min` is the fastest step: on a shared machine it is the best estimate of the uncontended cost.
 //! Timings come from closed-loop runs, so each step solves a realistic QP (an open-loop
 //! repetition of one state would time a single warm case). Target: p50 <= 300 us for a full
 //! `mpc` step on the 2-core development machine (paper: 61 ms in MATLAB/YALMIP).
@@ -102,15 +103,18 @@ fn main() -> Result<(), String> {
                 }
             }
             println!(
-                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us | attitude p50 {:>7.1} p99 {:>7.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} | allocations/step {:.2}",
+                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} | allocations/step {:.2}",
                 tuning.kind.name(),
                 kind.name(),
                 pct(&mut full, 50.0),
                 pct(&mut full, 99.0),
+                pct(&mut full, 0.0),
                 pct(&mut att, 50.0),
                 pct(&mut att, 99.0),
+                pct(&mut att, 0.0),
                 pct(&mut tq, 50.0),
                 pct(&mut tq, 99.0),
+                pct(&mut tq, 0.0),
                 allocs as f64 / steps.max(1) as f64
             );
         }

@@ -72,6 +72,12 @@ struct Args {
     /// Torque horizon (overrides the tuning's).
     #[arg(long, hide = true)]
     tq_np: Option<usize>,
+    /// tau' rate bound in deg/s^2 per step (overrides the tuning's).
+    #[arg(long, hide = true)]
+    dtaup_deg: Option<f64>,
+    /// Torque-layer Qu factor applied on top of the tuning's.
+    #[arg(long, hide = true)]
+    tq_qu_factor: Option<f64>,
     /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.
     #[arg(long, hide = true)]
     plain_reference: bool,
@@ -158,6 +164,12 @@ fn real_main() -> Result<(), String> {
     }
     if let Some(n) = args.tq_np {
         tuning.torque.np = n;
+    }
+    if let Some(d) = args.dtaup_deg {
+        tuning.torque.dtaup_max = d * DEG;
+    }
+    if let Some(f) = args.tq_qu_factor {
+        tuning.torque.qu = tuning.torque.qu.map(|q| q * f);
     }
     let model = QuadParams::default();
     let reference = if args.plain_reference {
