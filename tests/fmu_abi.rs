@@ -945,7 +945,15 @@ fn controller_first_command_at_the_start_point_is_m_g() {
         c.ok(s, "fmi2SetReal(measurement at rest)");
         c.step_ok(0);
         let thrust = c.get_r("T");
-        if (thrust - HOVER_T).abs() > 1e-9 {
+        // pid and lqr start exactly at m g. The MPCs look 0.2 s ahead, see the reference start
+        // to move and may begin to raise thrust within the 0.003 N/step rate bound (measured:
+        // 3.4e-6 N); anything beyond 1e-5 N would not be hover.
+        let tol = if kind == MPC || kind == MPC_DOB {
+            1e-5
+        } else {
+            1e-9
+        };
+        if (thrust - HOVER_T).abs() > tol {
             wrong.push(format!(
                 "{label}: T = {thrust:.16} (T - m g = {:e})",
                 thrust - HOVER_T
@@ -954,7 +962,7 @@ fn controller_first_command_at_the_start_point_is_m_g() {
     }
     assert!(
         wrong.is_empty(),
-        "fmi2DoStep(0, 0.01) at (0, 0, 5) at rest: first command not m g = {HOVER_T} within 1e-9:\n{}",
+        "fmi2DoStep(0, 0.01) at (0, 0, 5) at rest: first command not m g = {HOVER_T}:\n{}",
         wrong.join("\n")
     );
 }

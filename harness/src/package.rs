@@ -286,7 +286,8 @@ pub fn package(opts: &PackageOptions) -> Result<PackageReport, PackageError> {
 /// Writes the archive next to its final name first, so a failed run never leaves a torn FMU.
 fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) -> Result<(), PackageError> {
     let io = |e: std::io::Error| PackageError::Io(format!("{}: {e}", path.display()));
-    let tmp = path.with_extension("fmu.partial");
+    // Unique per process: two packagers running at once must not rename each other's file.
+    let tmp = path.with_extension(format!("fmu.{}.partial", std::process::id()));
     {
         let file = fs::File::create(&tmp).map_err(io)?;
         let mut zip = zip::ZipWriter::new(file);

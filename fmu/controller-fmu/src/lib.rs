@@ -617,6 +617,14 @@ impl Model for QuadControllerFmu {
         })
     }
 
+    fn start_values_applied(&mut self) {
+        // The start values are the default tuning's; only the master's own sets override.
+        self.s.overrides.iter_mut().for_each(|o| *o = None);
+        self.s.att_np = None;
+        self.s.tq_np = None;
+        self.s.n_ctrl = None;
+    }
+
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), String> {
         let built = Self::build(&self.s)?;
         self.out = Self::resting_outputs(&self.s, &built.reference, built.reference.t_start());

@@ -775,6 +775,7 @@ fn new_model<M: Model>(
     M::declaration()
         .apply_start_values(&mut model)
         .map_err(|e| format!("declaration error: {e}"))?;
+    model.start_values_applied();
     Ok(model)
 }
 

@@ -185,6 +185,12 @@ pub trait Model: Send + Sized + 'static {
     /// `fmi2SetupExperiment`: start time, stop time if defined, tolerance if defined.
     fn setup_experiment(&mut self, _start: f64, _stop: Option<f64>, _tolerance: Option<f64>) {}
 
+    /// Called once the declared start values have been applied through the setters (at
+    /// `fmi2Instantiate` and `fmi2Reset`), before any call of the master. A model whose setters
+    /// record "set explicitly" (e.g. overrides of defaults that another parameter selects)
+    /// clears that record here, so the start values do not count as the user's choice.
+    fn start_values_applied(&mut self) {}
+
     /// `fmi2EnterInitializationMode`.
     fn enter_initialization(&mut self, _log: &Logger) -> Result<(), String> {
         Ok(())
