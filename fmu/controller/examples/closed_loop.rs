@@ -298,4 +298,26 @@ fn print_table(results: &[RunResult], tuning: &str) {
             note
         );
     }
+    // Per constraint (SPEC §7): which printed Table 1 bounds each run breaks, on how many
+    // samples, and the worst relative excess.
+    println!("printed Table 1 bounds broken: samples (worst relative excess |v|/bound - 1)");
+    for r in results {
+        let hover = QuadParams::default().hover_thrust();
+        let v = study_metrics::violations(&r.samples, &study::paper_bounds(), hover);
+        let list: Vec<String> = v
+            .per_bound
+            .iter()
+            .map(|(name, c)| format!("{name} {} ({:.3})", c.count, c.worst))
+            .collect();
+        println!(
+            "  {} {:<8} {}",
+            r.scenario.number(),
+            r.kind.name(),
+            if list.is_empty() {
+                "none".to_string()
+            } else {
+                list.join(", ")
+            }
+        );
+    }
 }
