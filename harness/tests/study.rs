@@ -82,9 +82,12 @@ fn run(cmd: &mut Command, what: &str) -> Vec<u8> {
     out.stdout
 }
 
+/// Equal to `tol`, relative to the size of the figure once it exceeds 1: the paper tuning's
+/// runs diverge (IAE ~20), and a last-bit difference between the cdylib and the example binary
+/// (the same code, compiled and inlined in two crates) grows chaotically there.
 fn close(a: &Value, b: &Value, tol: f64) -> bool {
     match (a.as_f64(), b.as_f64()) {
-        (Some(x), Some(y)) => (x - y).abs() <= tol,
+        (Some(x), Some(y)) => (x - y).abs() <= tol * x.abs().max(y.abs()).max(1.0),
         _ => false,
     }
 }
