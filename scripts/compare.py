@@ -129,10 +129,21 @@ def fig_path(runs: list, path: Path) -> None:
         lab = r.label + ("" if r.ok else " (failed)") + (" (diverged)" if r.ok and r.result.diverged else "")
         ax1.plot(r.rows["y"], r.rows["x"], lw=1, label=lab)
         ax2.plot(r.rows["t"], r.rows["z"], lw=1, label=lab)
+    if ref is not None:
+        # Frame the reference: a diverged run (the paper tuning) leaves the frame instead of
+        # shrinking every other path to a dot.
+        def frame(*series, pad=0.25):
+            lo = min(float(np.min(v)) for v in series)
+            hi = max(float(np.max(v)) for v in series)
+            m = max(pad, 0.15 * (hi - lo))
+            return lo - m, hi + m
+        ax1.set_xlim(*frame(rw["y_ref"]))
+        ax1.set_ylim(*frame(rw["x_ref"]))
+        ax2.set_ylim(*frame(rw["z_ref"]))
     ax1.set_xlabel("east y (m)")
     ax1.set_ylabel("north x (m)")
     ax1.set_title("path in the north-east plane")
-    ax1.set_aspect("equal", adjustable="datalim")
+    ax1.set_aspect("equal", adjustable="box")
     ax1.grid(True, alpha=0.3)
     ax1.legend(fontsize=8)
     ax2.set_xlabel("t (s)")

@@ -27,11 +27,12 @@ def script(name, *args, timeout=1800):
                           timeout=timeout, cwd=REPO)
 
 
-def test_cosim_json_equals_harness_study(fmu_dir):
+@pytest.mark.parametrize("tuning", cosim.TUNINGS)
+def test_cosim_json_equals_harness_study(fmu_dir, tuning):
     # The harness first: it repackages stale FMUs in target/fmu before its study.
     theirs = {(str(r["scenario"]), r["controller"], r.get("tuning", "default")): r
-              for r in cargo_json("-p", "harness", "--", "study", "--json")}
-    p = script("cosim.py", "--json", "--fmu-dir", str(fmu_dir))
+              for r in cargo_json("-p", "harness", "--", "study", "--json", "--tuning", tuning)}
+    p = script("cosim.py", "--json", "--tuning", tuning, "--fmu-dir", str(fmu_dir))
     assert p.returncode == 0, p.stderr
     ours = [json.loads(x) for x in p.stdout.splitlines()]
     assert len(ours) == len(cosim.SCENARIOS) * len(cosim.CONTROLLERS)
