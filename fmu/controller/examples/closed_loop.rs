@@ -25,7 +25,7 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// The changes from `paper` to `default`, in the order the README's table applies them.
 type Change = (&'static str, fn(&mut Tuning));
-const VARIANTS: [Change; 4] = [
+const VARIANTS: [Change; 5] = [
     ("attitude Np 10 -> 20", |t| t.attitude.np = 20),
     ("torque Qu x 0.01", |t| {
         t.torque.qu = t.torque.qu.map(|q| q * 0.01)
@@ -72,6 +72,9 @@ struct Args {
     /// Torque horizon (overrides the tuning's).
     #[arg(long, hide = true)]
     tq_np: Option<usize>,
+    /// Attitude terminal weight on the velocities (overrides the tuning's Qtx[3..6]).
+    #[arg(long, hide = true)]
+    att_qtx_vel: Option<f64>,
     /// tau' rate bound in deg/s^2 per step (overrides the tuning's).
     #[arg(long, hide = true)]
     dtaup_deg: Option<f64>,
@@ -164,6 +167,9 @@ fn real_main() -> Result<(), String> {
     }
     if let Some(n) = args.tq_np {
         tuning.torque.np = n;
+    }
+    if let Some(v) = args.att_qtx_vel {
+        tuning.attitude.qtx[3..].fill(v);
     }
     if let Some(d) = args.dtaup_deg {
         tuning.torque.dtaup_max = d * DEG;

@@ -125,6 +125,11 @@ impl Tuning {
         // through the waypoints meets the bound-aware limits of the printed T rate bound
         // (`ReferenceConfig::with_limits_for`); 26 is the fewest that does.
         t.n_ctrl = 26;
+        // Better terminal cost (SPEC §6b): the printed Qtx weighs the terminal velocities by 1,
+        // so a 200 ms horizon may end at speed and the loop, whose inner attitude lag the top
+        // layer does not model, overshoots into a saturated oscillation: from a 5 cm offset it
+        // diverged. 200 on the terminal velocities makes 5 and 20 cm offsets converge (README).
+        t.attitude.qtx[3..].fill(200.0);
         t
     }
 

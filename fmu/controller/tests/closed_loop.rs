@@ -269,3 +269,52 @@ fn a_diverging_run_ends_cleanly_with_its_figures() {
     assert!((r.metrics.iae - (recorded + 950.0 * 0.01 * last_err)).abs() < 1e-12);
     assert!(r.metrics.iae > recorded);
 }
+
+/// Why the default terminal velocity weight is 200 (`Tuning::default_tuning`): started 20 cm
+/// off the reference (x + 0.2 m, y - 0.2 m, at rest), the loop converges instead of falling into
+/// the saturated oscillation it showed with the printed weight of 1.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn mpc_recovers_from_an_initial_offset() {
+    let model = QuadParams::default();
+    let tuning = Tuning::default_tuning();
+    let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
+    for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+        let mut c = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
+        let mut pos = reference.sample(0.0).pos;
+        pos[0] += 0.2;
+        pos[1] -= 0.2;
+        let mut plant = Plant::new(
+            model,
+            State {
+                pos,
+                ..State::default()
+            },
+            Scenario::One.wind(),
+            1e-3,
+        )
+        .unwrap();
+        let mut late_max: f64 = 0.0;
+        for k in 0..1000 {
+            let t = k as f64 * tuning.dt;
+            let y = *plant.state();
+            let r = reference.sample(t);
+            let e = (0..3)
+                .map(|i| (y.pos[i] - r.pos[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if t >= 6.0 {
+                late_max = late_max.max(e);
+            }
+            let (cmd, d) = c.step(t, &y);
+            assert!(d.attitude.status != quad_controller::SolveStatus::Failed);
+            plant.step(&cmd, [0.0; 3], tuning.dt).unwrap();
+        }
+        eprintln!("{}: max error after 6 s {late_max:.2e} m", kind.name());
+        assert!(
+            late_max < 0.01,
+            "{}: still {late_max} m off after 6 s",
+            kind.name()
+        );
+    }
+}
