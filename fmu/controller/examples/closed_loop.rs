@@ -37,6 +37,9 @@ const VARIANTS: [Change; 5] = [
         "reference control points 20 -> 26 (bound-aware spline)",
         |t| t.n_ctrl = 26,
     ),
+    ("attitude terminal velocity weights Qtx 1 -> 200", |t| {
+        t.attitude.qtx[3..].fill(200.0)
+    }),
 ];
 
 #[derive(Parser, Debug)]
