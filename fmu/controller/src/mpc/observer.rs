@@ -15,11 +15,11 @@ use quad_plant::QuadParams;
 use quad_plant::kinematics::r_e3;
 
 /// Observer bandwidth (rad/s): both poles at `exp(-omega dt)`. Measured on scenario 2's 8 s 1-cos
-/// gust with the default tuning (mpc_dob IAE; scenario 1 stays at 0.0016 for every value):
-/// 1 rad/s 0.097, 2: 0.069, 4: 0.041, 8: 0.028, 12: 0.023, 24: 0.018, 50: 0.016. Past 12 rad/s
-/// the gain is small while the estimate follows ever faster transients of the attitude loop
-/// (and, on a real vehicle, its measurement noise); 12 rad/s is about three times the outer
-/// loop's bandwidth and well below the sampling rate.
+/// gust with the default tuning (mpc_dob IAE; scenario 1 stays at 0.0020 for every value):
+/// 2 rad/s 0.192, 4: 0.088, 8: 0.047, 12: 0.036, 24: 0.027. Past 12 rad/s the gain is small
+/// while the estimate follows ever faster transients: under Dryden turbulence (W20 = 10 m/s)
+/// `mpc_dob` at 12 rad/s is already no better than `mpc`, and on a real vehicle measurement
+/// noise adds to that. 12 rad/s is about three times the outer loop's bandwidth.
 pub const OBSERVER_BANDWIDTH: f64 = 12.0;
 
 #[derive(Clone, Debug)]
