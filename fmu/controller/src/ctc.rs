@@ -6,7 +6,12 @@ use quad_plant::QuadParams;
 use quad_plant::kinematics::{cross, mat_vec, w_dot, w_matrix};
 
 /// `tau = M(eta) tau' + V(eta, eta_dot)` (N m) for the model's inertia.
-pub fn ctc_torque(model: &QuadParams, eta: [f64; 3], eta_dot: [f64; 3], tau_prime: [f64; 3]) -> [f64; 3] {
+pub fn ctc_torque(
+    model: &QuadParams,
+    eta: [f64; 3],
+    eta_dot: [f64; 3],
+    tau_prime: [f64; 3],
+) -> [f64; 3] {
     let inertia = [model.ixx, model.iyy, model.izz];
     let w = w_matrix(eta);
     let omega = mat_vec(&w, eta_dot);
@@ -42,7 +47,11 @@ mod tests {
         let ed2 = eta_dot_from_omega(eta2, omega2);
         for i in 0..3 {
             let eta_ddot = (ed2[i] - eta_dot[i]) / h;
-            assert!((eta_ddot - tp[i]).abs() < 1e-4, "axis {i}: {eta_ddot} vs {}", tp[i]);
+            assert!(
+                (eta_ddot - tp[i]).abs() < 1e-4,
+                "axis {i}: {eta_ddot} vs {}",
+                tp[i]
+            );
         }
     }
 }

@@ -13,9 +13,9 @@ pub mod riccati;
 pub mod study;
 pub mod tuning;
 
+pub use baselines::{Lqr, Pid, PidGains};
 pub use controller::{
     Controller, ControllerError, ControllerKind, Diagnostics, LayerStats, SolveStatus,
 };
 pub use reference::{RefSample, Reference, ReferenceConfig, ReferenceError};
 pub use tuning::{AttitudeTuning, TorqueTuning, Tuning, TuningKind};
-pub use baselines::{Lqr, Pid, PidGains};

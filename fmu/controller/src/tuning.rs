@@ -18,7 +18,9 @@ impl TuningKind {
         }
     }
     pub fn from_name(s: &str) -> Option<Self> {
-        [Self::Default, Self::Paper].into_iter().find(|k| k.name() == s)
+        [Self::Default, Self::Paper]
+            .into_iter()
+            .find(|k| k.name() == s)
     }
 }
 
@@ -143,7 +145,10 @@ impl Tuning {
     /// The consistency rules the FMU checks at `fmi2ExitInitializationMode`.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(format!("sample period {} s must be finite and > 0", self.dt));
+            return Err(format!(
+                "sample period {} s must be finite and > 0",
+                self.dt
+            ));
         }
         let a = &self.attitude;
         let q = &self.torque;
@@ -156,16 +161,15 @@ impl Tuning {
                 a.np, q.np, q.np
             ));
         }
-        let all = a
-            .qx
-            .iter()
-            .chain(&a.qu)
-            .chain(&a.qdu)
-            .chain(&a.qtx)
-            .chain(&q.qx)
-            .chain(&q.qu)
-            .chain(&q.qdu)
-            .chain(&q.qtx);
+        let all =
+            a.qx.iter()
+                .chain(&a.qu)
+                .chain(&a.qdu)
+                .chain(&a.qtx)
+                .chain(&q.qx)
+                .chain(&q.qu)
+                .chain(&q.qdu)
+                .chain(&q.qtx);
         if all.clone().any(|w| !w.is_finite() || *w < 0.0) {
             return Err("every weight must be finite and >= 0".into());
         }
