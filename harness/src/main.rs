@@ -147,6 +147,9 @@ struct SweepArgs {
     /// Length of each run (s).
     #[arg(long, default_value_t = study::DURATION)]
     stop_time: f64,
+    /// Relative half-width of the controller-model mismatch factors.
+    #[arg(long, default_value_t = sweep::MISMATCH)]
+    mismatch: f64,
     /// The per-run CSV.
     #[arg(long, default_value = "results/sweep.csv")]
     out: PathBuf,
@@ -550,7 +553,11 @@ fn sweep_cmd(cli: &Cli, a: &SweepArgs) -> Result<ExitCode, String> {
         controllers: a.controllers.iter().map(|c| c.trim().to_string()).collect(),
         tuning: a.tuning.clone(),
         stop: a.stop_time,
+        mismatch: a.mismatch,
     };
+    if !(0.0..1.0).contains(&a.mismatch) {
+        return Err(format!("--mismatch {} must be in [0, 1)", a.mismatch));
+    }
     let pb = bar(cli, (a.runs * opts.controllers.len()) as u64, "sweep");
     let tick = || pb.inc(1);
     let rows = sweep::run(&fmus, &opts, Some(&tick));

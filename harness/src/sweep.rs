@@ -67,14 +67,16 @@ pub struct Draw {
 
 pub const MISMATCH_PARAMS: [&str; 5] =
     ["model_m", "model_Ixx", "model_Iyy", "model_Izz", "model_KT"];
-/// Relative half-width of the mismatch factors.
-pub const MISMATCH: f64 = 0.10;
+/// Default relative half-width of the mismatch factors. The printed thrust-rate bound
+/// (0.3 N/s) makes a mass error expensive: at 5 % the thrust needs 0.8 s to reach hover, so
+/// wider draws mostly measure that bound (README, "Model mismatch").
+pub const MISMATCH: f64 = 0.05;
 /// Dryden intensity range (m/s) and gust peak range (m/s; the paper's gust is 25 km/h = 6.9 m/s).
 pub const DRYDEN_INTENSITY: (f64, f64) = (0.25, 1.5);
 pub const GUST_VMAX: (f64, f64) = (2.0, 10.0);
 
 /// `runs` draws from `seed`.
-pub fn draws(runs: usize, seed: u64) -> Vec<Draw> {
+pub fn draws(runs: usize, seed: u64, mismatch: f64) -> Vec<Draw> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..runs)
         .map(|run| {
@@ -89,7 +91,7 @@ pub fn draws(runs: usize, seed: u64) -> Vec<Draw> {
                     dir_deg: rng.random_range(0.0..360.0),
                 }
             };
-            let mismatch = std::array::from_fn(|_| 1.0 + rng.random_range(-MISMATCH..MISMATCH));
+            let mismatch = std::array::from_fn(|_| 1.0 + rng.random_range(-mismatch..=mismatch));
             Draw {
                 run,
                 wind,
@@ -145,6 +147,8 @@ pub struct SweepOptions {
     pub controllers: Vec<String>,
     pub tuning: String,
     pub stop: f64,
+    /// Relative half-width of the model-mismatch factors.
+    pub mismatch: f64,
 }
 
 /// The controller's nominal values of [`MISMATCH_PARAMS`]: their start values.
@@ -183,7 +187,7 @@ pub fn run(
     for c in &opts.controllers {
         RunSpec::new(1, c, &opts.tuning).map_err(|e| e.to_string())?;
     }
-    let jobs: Vec<(Draw, String)> = draws(opts.runs, opts.seed)
+    let jobs: Vec<(Draw, String)> = draws(opts.runs, opts.seed, opts.mismatch)
         .into_iter()
         .flat_map(|d| opts.controllers.iter().map(move |c| (d, c.clone())))
         .collect();
@@ -368,14 +372,14 @@ mod tests {
 
     #[test]
     fn draws_are_deterministic_and_in_range() {
-        let a = draws(50, 7);
-        assert_eq!(a, draws(50, 7));
-        assert_ne!(a, draws(50, 8));
-        assert_eq!(draws(10, 7)[..], a[..10]);
+        let a = draws(50, 7, MISMATCH);
+        assert_eq!(a, draws(50, 7, MISMATCH));
+        assert_ne!(a, draws(50, 8, MISMATCH));
+        assert_eq!(draws(10, 7, MISMATCH)[..], a[..10]);
         let mut kinds = [0; 2];
         for d in &a {
             for f in d.mismatch {
-                assert!((1.0 - MISMATCH..1.0 + MISMATCH).contains(&f));
+                assert!((1.0 - MISMATCH..=1.0 + MISMATCH).contains(&f));
             }
             match d.wind {
                 WindDraw::Dryden { seed, intensity } => {
