@@ -449,24 +449,12 @@ pub fn run(
 
 /// The JSON line of a run: exactly the fields of `closed_loop --json`, in its order.
 pub fn json_line(r: &StudyRun) -> String {
-    let m = &r.metrics;
-    serde_json::json!({
-        "scenario": r.spec.scenario,
-        "controller": r.spec.controller,
-        "tuning": r.spec.tuning,
-        "iae": m.iae,
-        "rmse": m.rmse,
-        "max_err": m.max_err,
-        "violations": m.violations,
-        "violations_paper": m.violations_paper,
-        "worst_violation": m.worst_violation,
-        "effort": m.effort,
-        "step_us_p50": m.step_us_p50,
-        "step_us_p99": m.step_us_p99,
-        "step_us_max": m.step_us_max,
-        "solver_failures": m.solver_failures,
-    })
-    .to_string()
+    study_metrics::json_line(
+        r.spec.scenario,
+        &r.spec.controller,
+        &r.spec.tuning,
+        &r.metrics,
+    )
 }
 
 fn per_bound(v: &Violations) -> serde_json::Value {

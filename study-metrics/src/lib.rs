@@ -263,6 +263,27 @@ pub fn compute(
     }
 }
 
+/// One line of a study's `--json` output: exactly `scenario, controller, tuning` and the
+/// [`Metrics`] fields, in that order. The in-process `closed_loop` example and `harness study`
+/// both print this, so their lines can be compared field by field.
+pub fn json_line(scenario: u32, controller: &str, tuning: &str, m: &Metrics) -> String {
+    #[derive(Serialize)]
+    struct Line<'a> {
+        scenario: u32,
+        controller: &'a str,
+        tuning: &'a str,
+        #[serde(flatten)]
+        metrics: &'a Metrics,
+    }
+    serde_json::to_string(&Line {
+        scenario,
+        controller,
+        tuning,
+        metrics: m,
+    })
+    .expect("plain numbers and strings serialize")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,6 +310,38 @@ mod tests {
             tau_prime: Some([0.0; 3]),
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn json_line_has_exactly_the_study_fields_in_order() {
+        let s: Vec<Sample> = (0..10).map(hover).collect();
+        let m = compute(&s, 0.01, 4.905, &bounds(), &bounds());
+        let line = json_line(2, "mpc", "default", &m);
+        let keys: Vec<&str> = line
+            .split('"')
+            .skip(1)
+            .step_by(2)
+            .filter(|k| !k.is_empty())
+            .collect();
+        let want = [
+            "scenario",
+            "controller",
+            "mpc",
+            "tuning",
+            "default",
+            "iae",
+            "rmse",
+            "max_err",
+            "violations",
+            "violations_paper",
+            "worst_violation",
+            "effort",
+            "step_us_p50",
+            "step_us_p99",
+            "step_us_max",
+            "solver_failures",
+        ];
+        assert_eq!(keys, want);
     }
 
     #[test]

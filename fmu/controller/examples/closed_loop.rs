@@ -237,24 +237,7 @@ fn real_main() -> Result<(), String> {
 }
 
 fn json_line(r: &RunResult, tuning: &str) -> String {
-    let m = &r.metrics;
-    serde_json::json!({
-        "scenario": r.scenario.number(),
-        "controller": r.kind.name(),
-        "tuning": tuning,
-        "iae": m.iae,
-        "rmse": m.rmse,
-        "max_err": m.max_err,
-        "violations": m.violations,
-        "violations_paper": m.violations_paper,
-        "worst_violation": m.worst_violation,
-        "effort": m.effort,
-        "step_us_p50": m.step_us_p50,
-        "step_us_p99": m.step_us_p99,
-        "step_us_max": m.step_us_max,
-        "solver_failures": m.solver_failures,
-    })
-    .to_string()
+    study_metrics::json_line(r.scenario.number(), r.kind.name(), tuning, &r.metrics)
 }
 
 fn print_table(results: &[RunResult], tuning: &str) {
