@@ -107,6 +107,15 @@ pub trait Controller: Send {
     /// Back to the state right after construction (previous inputs at hover, plans cleared).
     fn reset(&mut self);
 
+    /// Sets the thrust (N) applied before the first step, the `u_{-1}` of the thrust rate
+    /// bound. At construction (and after `reset`) it is the model's hover `m g`; SPEC §7 starts
+    /// at rest with the previous inputs at hover, and a vehicle resting in hover was held by the
+    /// *plant's* `m g`, which is also the `T_{-1}` the violation count uses (study-metrics).
+    /// With a mass error in the model the two differ, and under the printed thrust rate bound
+    /// (0.3 N/s) the loop cannot recover from a 5 % error in `u_{-1}` (README, mass mismatch).
+    /// Controllers without a thrust rate bound ignore it.
+    fn set_previous_thrust(&mut self, _thrust: f64) {}
+
     /// The dynamic state (previous inputs, shifted plans, observer), enough to continue bitwise
     /// identically after `load_state` on a controller built from the same configuration.
     fn save_state(&self) -> Vec<f64>;

@@ -111,13 +111,36 @@ pub fn run(
     run_with(scenario, ctrl.as_mut(), tuning, &model, &reference)
 }
 
-/// As `run`, with a controller and reference built by the caller (variant studies).
+/// As `run`, with a controller and reference built by the caller (variant studies). `model`
+/// is the plant's parameters; the controller may have been built with other ones (its thrust
+/// before the first step is set to this plant's hover, `Controller::set_previous_thrust`).
 pub fn run_with(
     scenario: Scenario,
     ctrl: &mut dyn Controller,
     tuning: &Tuning,
     model: &QuadParams,
     reference: &Reference,
+) -> Result<RunResult, ControllerError> {
+    run_with_previous_thrust(
+        scenario,
+        ctrl,
+        tuning,
+        model,
+        reference,
+        model.hover_thrust(),
+    )
+}
+
+/// As `run_with`, with the controller's thrust before the first step given (the mass-mismatch
+/// study runs the old start, the model's own `m g`, with it). The violation count still takes
+/// the plant's hover as `T_{-1}`.
+pub fn run_with_previous_thrust(
+    scenario: Scenario,
+    ctrl: &mut dyn Controller,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: &Reference,
+    previous_thrust: f64,
 ) -> Result<RunResult, ControllerError> {
     let dt = tuning.dt;
     let n_steps = (DURATION / dt).round() as usize;
@@ -135,6 +158,11 @@ pub fn run_with(
         quad_plant::plant::DEFAULT_MAX_STEP,
     )
     .map_err(|e| ControllerError::Config(format!("plant: {e}")))?;
+    // SPEC §7: at rest, previous inputs at hover. The vehicle was held by the plant's hover
+    // thrust (the T_{-1} of the violation count); a controller whose model mass differs would
+    // otherwise start from its own m g, 0.235 N off at -4.8 %, which the printed thrust rate
+    // bound cannot recover (README, mass mismatch). With model == plant this changes nothing.
+    ctrl.set_previous_thrust(previous_thrust);
     let mut samples = Vec::with_capacity(n_steps);
     let mut rows = Vec::with_capacity(n_steps);
     let mut diverged = None;

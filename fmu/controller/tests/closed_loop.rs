@@ -318,3 +318,44 @@ fn mpc_recovers_from_an_initial_offset() {
         );
     }
 }
+
+/// Model-mass mismatch (README, "Model mismatch"): the plant at SPEC §2, the controller's model
+/// mass at -4.8 % and +4.8 %. Started, as SPEC §7 says, at rest with the previous thrust at the
+/// hover that held the vehicle (the plant's `m g`, `study::run_with`), `mpc_dob` stays offset-free
+/// in both scenarios (measured: 0.023 / 0.016 in scenario 1, 0.055 / 0.047 in scenario 2). With
+/// the model's own `m g` as previous thrust it was 14.1 / 5.2 in scenario 1, and no controller
+/// can do better than about 1.7 / 0.18 from there under the 0.003 N thrust rate bound.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn mpc_dob_tolerates_a_five_percent_mass_error() {
+    let tuning = Tuning::default_tuning();
+    let plant = QuadParams::default();
+    for f in [0.952, 1.048] {
+        let mut model = plant;
+        model.m = plant.m * f;
+        let reference = Arc::new(
+            reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference"),
+        );
+        for sc in Scenario::ALL {
+            let mut ctrl =
+                build_controller(ControllerKind::MpcDob, &tuning, &model, reference.clone())
+                    .expect("controller");
+            let r = study::run_with(sc, ctrl.as_mut(), &tuning, &plant, &reference).expect("run");
+            eprintln!(
+                "mass x{f}: scenario {} mpc_dob IAE {:.4} max {:.4} m, violations {}, failures {}",
+                sc.number(),
+                r.metrics.iae,
+                r.metrics.max_err,
+                r.metrics.violations,
+                r.metrics.solver_failures
+            );
+            assert_clean(&r);
+            assert!(
+                r.metrics.iae < 0.1,
+                "mass x{f}, scenario {}: IAE {}",
+                sc.number(),
+                r.metrics.iae
+            );
+        }
+    }
+}

@@ -107,8 +107,6 @@ pub struct AttitudeMpc {
     plan: Vec<[f64; 3]>,
     /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
     u_prev: [f64; 3],
-    /// SCRATCH terminal input weight.
-    qut: [f64; 3],
 }
 
 impl AttitudeMpc {
@@ -207,7 +205,6 @@ impl AttitudeMpc {
             pm: vec![0.0; nz * nv],
             plan: vec![hover; n],
             u_prev: hover,
-            qut: [std::env::var("QUT").ok().and_then(|v| v.parse().ok()).unwrap_or(0.0), 0.0, 0.0],
         };
         let r0 = &refs[0];
         let x0 = [
@@ -358,9 +355,6 @@ impl AttitudeMpc {
                         }
                         if r == q && c1 == c2 {
                             v += qu[c2] + if q + 1 < n { 2.0 * qdu[c2] } else { qdu[c2] };
-                            if q + 1 == n {
-                                v += self.qut[c2];
-                            }
                         } else if r + 1 == q && c1 == c2 {
                             v -= qdu[c2];
                         }
@@ -490,6 +484,15 @@ impl AttitudeMpc {
         stats
     }
 
+    /// Sets the previous thrust `u_{-1}[0]` and the thrust of the (not yet used) plan; only
+    /// meaningful before the first step (`Controller::set_previous_thrust`).
+    pub fn set_previous_thrust(&mut self, thrust: f64) {
+        self.u_prev[0] = thrust;
+        for u in &mut self.plan {
+            u[0] = thrust;
+        }
+    }
+
     pub fn reset(&mut self) {
         let hover = [self.model.hover_thrust(), 0.0, 0.0];
         self.plan.fill(hover);
@@ -528,14 +531,11 @@ pub const FREE_STEPS: usize = 9;
 pub const BLOCK: usize = 3;
 
 fn knot_steps(n: usize) -> Vec<usize> {
-    // SCRATCH: env overrides for the mismatch study.
-    let free: usize = std::env::var("QC_FREE").ok().and_then(|v| v.parse().ok()).unwrap_or(FREE_STEPS);
-    let block: usize = std::env::var("QC_BLOCK").ok().and_then(|v| v.parse().ok()).unwrap_or(BLOCK);
-    let mut k: Vec<usize> = (0..n.min(free)).collect();
-    let mut s = free - 1 + block;
+    let mut k: Vec<usize> = (0..n.min(FREE_STEPS)).collect();
+    let mut s = FREE_STEPS - 1 + BLOCK;
     while s < n - 1 {
         k.push(s);
-        s += block;
+        s += BLOCK;
     }
     if *k.last().unwrap_or(&0) != n - 1 {
         k.push(n - 1);

@@ -194,6 +194,10 @@ impl Controller for TwoLayerMpc {
         (Wrench { thrust: u[0], tau }, diag)
     }
 
+    fn set_previous_thrust(&mut self, thrust: f64) {
+        self.att.set_previous_thrust(thrust);
+    }
+
     fn reset(&mut self) {
         self.att.reset();
         self.tq.reset();
