@@ -57,7 +57,7 @@ fn main() {
         let nv = 4 * n + 3;
         let (mut ri, mut ci, mut vv, mut b) = (vec![], vec![], vec![], vec![]);
         let mut row = 0;
-        let mut push = |r: usize,
+        let push = |r: usize,
                         c: usize,
                         v: f64,
                         ri: &mut Vec<usize>,
