@@ -261,8 +261,8 @@ def run(scenario: int, controller: str, params: Optional[Mapping] = None, tuning
             raise CosimError(f"stop time {stop_time} s is not a whole number of sample periods ({h} s)")
         bounds = Bounds(**{k: float(ctrl.get_value(p)) for k, p in BOUND_PARAMETERS.items()})
         model = {n: float(ctrl.get_value(n)) for n in MODEL_PARAMETERS if ctrl.has(n)}
-        # Hover as the controller knows it: its "previous input" before the first sample (SPEC §5).
-        hover = model["model_m"] * model["model_g"]
+        # The thrust before the first sample (SPEC §7: hover), T_{-1} of the first rate check.
+        hover = float(ctrl.get_value("T_prev0"))
         waypoints = _waypoints(ctrl)
 
         y_port = plant.reals(PLANT_REALS)

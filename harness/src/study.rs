@@ -10,7 +10,7 @@
 //! controller's reference at the start time (binding `controller.x_ref -> plant.x0`, ...).
 //!
 //! Read back after initialization: the enforced bounds (`att_angle_max` .. `dtaup_max`), the
-//! controller's model `model_m * model_g` (hover thrust) and its waypoints (`wp1_x` ..).
+//! controller's `T_prev0` (the thrust before the start, the hover) and its waypoints (`wp1_x` ..).
 //!
 //! Divergence is handled as in the in-process study: a row whose measured state is non-finite
 //! or whose position error exceeds [`DIVERGED_ERR`], or whose command is non-finite, ends the
@@ -180,7 +180,7 @@ fn probes() -> Vec<VarRef> {
         .iter()
         .map(|n| VarRef::new("controller", *n))
         .collect();
-    for n in ["model_m", "model_g", "n_waypoints"] {
+    for n in ["T_prev0", "n_waypoints"] {
         p.push(VarRef::new("controller", n));
     }
     for i in 1..=MAX_WAYPOINTS {
@@ -401,11 +401,13 @@ pub fn run(
             dtaup: b[9],
         };
         let base = BOUND_PARAMS.len();
-        let hover = num(base)? * num(base + 1)?;
-        let n_wp = (num(base + 2)? as usize).min(MAX_WAYPOINTS);
+        // The thrust before the first sample, T_{-1} of the first rate check: the controller's
+        // T_prev0 (the plant's hover).
+        let hover = num(base)?;
+        let n_wp = (num(base + 1)? as usize).min(MAX_WAYPOINTS);
         let waypoints = (0..n_wp)
             .map(|i| {
-                let k = base + 3 + 3 * i;
+                let k = base + 2 + 3 * i;
                 Ok([num(k)?, num(k + 1)?, num(k + 2)?])
             })
             .collect::<Result<Vec<_>, String>>()?;

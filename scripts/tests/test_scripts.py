@@ -83,7 +83,10 @@ def test_param_is_applied_and_bad_params_are_readable_errors(fmu_dir):
     b = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"model_m": 0.55})
     assert ("QuadController", "model_m", 0.55) in b.assignments
     assert a.metrics["iae"] != b.metrics["iae"]
-    assert b.hover_thrust == pytest.approx(0.55 * 9.81)
+    # The thrust before the start is the plant's hover (T_prev0), whatever the model believes.
+    assert b.hover_thrust == pytest.approx(0.5 * 9.81)
+    d = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"m": 0.55, "T_prev0": 0.55 * 9.81})
+    assert d.hover_thrust == pytest.approx(0.55 * 9.81)
     # Enumeration by item name, applied to the plant only.
     c = cosim.run(2, "pid", stop_time=0.5, fmu_dir=fmu_dir, params={"wind_model": "dryden", "wind_seed": "7"})
     assert ("Quadcopter", "wind_model", 4) in c.assignments

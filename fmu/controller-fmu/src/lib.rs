@@ -407,6 +407,8 @@ struct Settings {
     waypoints: [[f64; 4]; MAX_WAYPOINTS],
     spline_degree: i32,
     psi_ref: f64,
+    /// Thrust applied before the start (N): the hover that holds the vehicle at rest.
+    t_prev0: f64,
     input: State,
 }
 
@@ -480,6 +482,7 @@ fn default_settings() -> Settings {
         waypoints,
         spline_degree: r.degree as i32,
         psi_ref: r.psi,
+        t_prev0: QuadParams::default().hover_thrust(),
         input: State {
             pos: r.waypoints[0],
             ..State::default()
@@ -542,8 +545,17 @@ impl QuadControllerFmu {
         let cfg = settings.reference_config()?;
         let reference =
             Arc::new(reference_for(&tuning, &settings.model, cfg).map_err(|e| e.to_string())?);
-        let ctrl = build_controller(kind, &tuning, &settings.model, reference.clone())
+        let mut ctrl = build_controller(kind, &tuning, &settings.model, reference.clone())
             .map_err(|e| e.to_string())?;
+        if !(settings.t_prev0.is_finite() && settings.t_prev0 > 0.0) {
+            return Err(format!(
+                "T_prev0 = {} N must be finite and > 0",
+                settings.t_prev0
+            ));
+        }
+        // SPEC §7: at rest, previous inputs at hover; the hover that really holds the vehicle,
+        // which a controller with a mass error in its model does not know (README, mismatch).
+        ctrl.set_previous_thrust(settings.t_prev0);
         Ok(Built {
             settings: settings.clone(),
             tuning,
@@ -552,10 +564,11 @@ impl QuadControllerFmu {
         })
     }
 
-    /// The outputs at a sample where no tick ran yet: hover command, the reference at `t`.
+    /// The outputs at a sample where no tick ran yet: the previous (hover) command, the
+    /// reference at `t`.
     fn resting_outputs(settings: &Settings, reference: &Reference, t: f64) -> Outputs {
         let cmd = Wrench {
-            thrust: settings.model.hover_thrust(),
+            thrust: settings.t_prev0,
             tau: [0.0; 3],
         };
         Outputs {
@@ -1197,6 +1210,15 @@ fn declare() -> Result<Declaration<QuadControllerFmu>, String> {
         .description("Constant yaw reference")
         .setter(|m: &mut M, v| {
             m.s.psi_ref = finite("psi_ref_const", v)?;
+            Ok(())
+        });
+    b.real("T_prev0", |m: &M| m.s.t_prev0)
+        .parameter()
+        .start(default_settings().t_prev0)
+        .unit("N")
+        .description("Thrust applied before the start: the hover that holds the vehicle at rest (default: m g of the default plant). Set it to the plant's m g when the plant's mass differs; the controller's model_m need not know it")
+        .setter(|m: &mut M, v| {
+            m.s.t_prev0 = finite("T_prev0", v)?;
             Ok(())
         });
     b.build()

@@ -58,11 +58,11 @@ fn main() {
         let (mut ri, mut ci, mut vv, mut b) = (vec![], vec![], vec![], vec![]);
         let mut row = 0;
         let push = |r: usize,
-                        c: usize,
-                        v: f64,
-                        ri: &mut Vec<usize>,
-                        ci: &mut Vec<usize>,
-                        vv: &mut Vec<f64>| {
+                    c: usize,
+                    v: f64,
+                    ri: &mut Vec<usize>,
+                    ci: &mut Vec<usize>,
+                    vv: &mut Vec<f64>| {
             ri.push(r);
             ci.push(c);
             vv.push(v);
