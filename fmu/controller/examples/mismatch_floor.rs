@@ -74,18 +74,18 @@ fn main() {
         push(row, iv(0), 1.0, &mut ri, &mut ci, &mut vv);
         b.push(0.0);
         row += 1;
-        for k in 0..n {
+        for (k, tn_k) in tn.iter().copied().enumerate().take(n) {
             // e_{k+1} - e_k - dt v_k - dt^2/2/m T_k = -dt^2/2/m Tn_k
             push(row, ie(k + 1), 1.0, &mut ri, &mut ci, &mut vv);
             push(row, ie(k), -1.0, &mut ri, &mut ci, &mut vv);
             push(row, iv(k), -dt, &mut ri, &mut ci, &mut vv);
             push(row, it(k), -dt * dt / 2.0 / m, &mut ri, &mut ci, &mut vv);
-            b.push(-dt * dt / 2.0 / m * tn[k]);
+            b.push(-dt * dt / 2.0 / m * tn_k);
             row += 1;
             push(row, iv(k + 1), 1.0, &mut ri, &mut ci, &mut vv);
             push(row, iv(k), -1.0, &mut ri, &mut ci, &mut vv);
             push(row, it(k), -dt / m, &mut ri, &mut ci, &mut vv);
-            b.push(-dt / m * tn[k]);
+            b.push(-dt / m * tn_k);
             row += 1;
         }
         let neq = row;
