@@ -5,6 +5,14 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
+    if a.len() < 3 {
+        eprintln!(
+            "usage: mismatch_floor (NOMINAL_RUN.csv | ref:MARGIN:NCTRL) F1,F2,...\n  \
+             e.g. cargo run --release -p quad-controller --example mismatch_floor -- ref:0.05:26 0.952,1.048\n  \
+             F: the start thrust as a fraction of the plant's m g"
+        );
+        std::process::exit(2);
+    }
     let tn: Vec<f64> = if a[1].starts_with("ref:") {
         // ref:MARGIN:NCTRL -> flat thrust of that bound-aware reference (plant params)
         let parts: Vec<&str> = a[1].split(':').collect();
