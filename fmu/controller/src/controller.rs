@@ -113,8 +113,8 @@ pub trait Controller: Send {
     /// *plant's* `m g`, which is also the `T_{-1}` the violation count uses (study-metrics).
     /// With a mass error in the model the two differ, and under the printed thrust rate bound
     /// (0.3 N/s) the loop cannot recover from a 5 % error in `u_{-1}` (README, mass mismatch).
-    /// Controllers without a thrust rate bound ignore it.
-    fn set_previous_thrust(&mut self, _thrust: f64) {}
+    /// Every controller here rate-limits its thrust, so each must take it (no default).
+    fn set_previous_thrust(&mut self, thrust: f64);
 
     /// The dynamic state (previous inputs, shifted plans, observer), enough to continue bitwise
     /// identically after `load_state` on a controller built from the same configuration.

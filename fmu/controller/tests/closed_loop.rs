@@ -230,6 +230,7 @@ fn a_diverging_run_ends_cleanly_with_its_figures() {
                 Diagnostics::default(),
             )
         }
+        fn set_previous_thrust(&mut self, _thrust: f64) {}
         fn reset(&mut self) {
             self.0 = 0;
         }

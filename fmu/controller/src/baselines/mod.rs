@@ -593,6 +593,32 @@ pub(crate) mod test_support {
         );
     }
 
+    /// The thrust before the first step set with `set_previous_thrust` is the `u_{-1}` of the
+    /// thrust rate clamp: from rest the first command stays within one rate step of it.
+    pub fn previous_thrust_is_the_rate_clamps_start(make: Make) {
+        let tuning = Tuning::default_tuning();
+        let model = QuadParams::default();
+        let r = reference(&tuning, &model);
+        let previous = model.hover_thrust() + 0.2;
+        let mut c = make(&tuning, &model, r.clone());
+        c.set_previous_thrust(previous);
+        let mut p = plant(&model, &r, [0.0; 3], WindModel::None);
+        let out = run(c.as_mut(), &mut p, 0, 1, tuning.dt);
+        let t0 = out[0].0.thrust;
+        assert!(
+            (t0 - previous).abs() <= tuning.attitude.dt_max * (1.0 + 1e-12),
+            "first thrust {t0} is more than one rate step from the previous {previous}"
+        );
+        // Without it the start is the model's hover, 0.2 N away: a different first command.
+        let mut d = make(&tuning, &model, r.clone());
+        let mut p2 = plant(&model, &r, [0.0; 3], WindModel::None);
+        let out2 = run(d.as_mut(), &mut p2, 0, 1, tuning.dt);
+        assert!(
+            (out2[0].0.thrust - model.hover_thrust()).abs()
+                <= tuning.attitude.dt_max * (1.0 + 1e-12)
+        );
+    }
+
     /// After `reset` the controller behaves exactly like a freshly built one.
     pub fn reset_restores_construction(make: Make) {
         let tuning = Tuning::default_tuning();

@@ -235,6 +235,13 @@ impl Controller for Pid {
         output(&self.held, tau, start.elapsed().as_secs_f64())
     }
 
+    fn set_previous_thrust(&mut self, thrust: f64) {
+        // The held output is the u_{-1} of the thrust rate clamp; keep it inside the box.
+        if thrust.is_finite() {
+            self.held.thrust = thrust.clamp(self.lim.t_min, self.lim.t_max);
+        }
+    }
+
     fn reset(&mut self) {
         self.held = Held::hover(&self.model);
         self.integ = [0.0; 3];
@@ -332,6 +339,11 @@ mod tests {
     #[test]
     fn reset_restores_construction() {
         ts::reset_restores_construction(make);
+    }
+
+    #[test]
+    fn previous_thrust_is_the_rate_clamps_start() {
+        ts::previous_thrust_is_the_rate_clamps_start(make);
     }
 
     #[test]
