@@ -34,8 +34,9 @@ from quadfmu.fmu import CosimError  # noqa: E402
 from quadfmu.metrics import PAPER_BOUNDS, position_errors  # noqa: E402
 
 #: Paper, Table 3 (MATLAB/YALMIP on an i7-3770): IAE per scenario and compute time per step.
-PAPER_IAE = {1: 0.0134, 2: 0.2688}
-PAPER_MS_PER_STEP = 61.0
+from quadfmu.paper import PAPER_IAE, PAPER_STEP_TIME  # noqa: E402
+
+PAPER_MS_PER_STEP = PAPER_STEP_TIME * 1e3
 RAD2DEG = 180.0 / math.pi
 
 RUNS = [(c, "default") for c in cosim.CONTROLLERS] + [("mpc", "paper")]

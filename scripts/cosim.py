@@ -71,8 +71,7 @@ MODEL_PARAMETERS = ["model_m", "model_g", "model_C_D", "model_rho", "model_Ax", 
                     "model_KT", "model_Ixx", "model_Iyy", "model_Izz"]
 
 STATUS_FAILED = 2
-#: Position error (m) beyond which a run counts as diverged (quad-controller study::DIVERGED_ERR).
-DIVERGED_ERR = 1e3
+from quadfmu.paper import DIVERGED_ERR  # noqa: E402,F401  (position error beyond which a run diverged)
 
 
 @dataclass
@@ -287,7 +286,7 @@ def run(scenario: int, controller: str, params: Optional[Mapping] = None, tuning
             m_port.set(meas, t)
             ctrl.do_step(t, h)
             c = c_port.get(t)
-            # The study's divergence rule (quad-controller study.rs), with the reference at t_k
+            # The study's divergence rule (quad-sim, harness/sim/src/lib.rs), with the reference at t_k
             # as the controller reports it: the sample is not recorded and the run stops.
             d0, d1, d2 = meas[0] - c[i_ref], meas[1] - c[i_ref + 1], meas[2] - c[i_ref + 2]
             err = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)

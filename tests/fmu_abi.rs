@@ -18,8 +18,8 @@ use std::process::Command;
 use std::ptr;
 use std::sync::{Mutex, OnceLock};
 
-use harness::fmu::Fmu;
-use harness::fmu::ffi::{
+use fmi2_import::fmu::Fmu;
+use fmi2_sys::{
     FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_TRUE, Fmi2CallbackFunctions, Fmi2CallbackLogger,
     Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String, Functions,
 };
@@ -289,8 +289,8 @@ impl Model {
         let name = instance_name.map(|n| CString::new(n).unwrap());
         let mut callbacks = Fmi2CallbackFunctions {
             logger: Some(logger()),
-            allocate_memory: Some(harness::fmu::ffi::calloc),
-            free_memory: Some(harness::fmu::ffi::free),
+            allocate_memory: Some(fmi2_sys::calloc),
+            free_memory: Some(fmi2_sys::free),
             step_finished: None,
             component_environment: env.as_env(),
         };

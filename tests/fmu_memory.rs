@@ -10,7 +10,7 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use harness::fmu::{Fmu, Value};
+use fmi2_import::fmu::{Fmu, Value};
 
 const WARM_UP: usize = 50;
 const CYCLES: usize = 1000;
@@ -48,7 +48,7 @@ fn proc_status(field: &str) -> u64 {
 /// One full life of an instance: instantiate, setupExperiment, initialization with `params`,
 /// two steps, an FMU state got, serialized, deserialized and freed, terminate, free.
 fn cycle(fmu: &Fmu, params: &[(&str, Value)]) {
-    let run = || -> Result<(), harness::FmuError> {
+    let run = || -> Result<(), fmi2_import::FmuError> {
         let mut i = fmu.instantiate("cycle", false)?;
         i.setup_experiment(0.0, Some(10.0), None)?;
         i.enter_initialization_mode()?;

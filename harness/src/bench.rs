@@ -21,10 +21,10 @@ use std::time::{Duration, Instant};
 
 use model_description::VarType;
 
-use crate::fmu::{Fmu, FmuError, Instance};
-use crate::master::{Master, RunOptions};
 use crate::study::{self, RunSpec, StudyFmus};
-use crate::system::{Literal, VarRef};
+use fmi2_import::fmu::{Fmu, FmuError, Instance};
+use fmi2_import::master::{Master, RunOptions};
+use fmi2_import::system::{Literal, VarRef};
 
 const MEASUREMENT: [&str; 12] = [
     "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
@@ -70,6 +70,8 @@ pub struct BenchOptions {
     pub repeat: usize,
     /// The Python with fmpy (`.venv/bin/python`), if any.
     pub python: Option<PathBuf>,
+    /// `scripts/bench_fmpy_loop.py`, the fmpy loop, if any.
+    pub fmpy_loop: Option<PathBuf>,
     /// `scripts/cosim.py`, if any.
     pub cosim: Option<PathBuf>,
 }
@@ -144,57 +146,16 @@ fn raw_loop(
     })
 }
 
-const FMPY_LOOP: &str = r#"
-import json, sys, time
-from fmpy import read_model_description, extract
-from fmpy.fmi2 import FMU2Slave
-
-ctrl_path, plant_path, controller, steps, h = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
-MEAS = ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"]
-CMD = ["T", "tau_phi", "tau_theta", "tau_psi"]
-
-def load(path, name, ints):
-    md = read_model_description(path)
-    d = extract(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    s.instantiate()
-    s.setupExperiment(startTime=0.0, stopTime=steps * h)
-    for n, v in ints.items():
-        s.setInteger([vr[n]], [v])
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    return s, vr
-
-c, cv = load(ctrl_path, "controller", {"controller": controller, "tuning": 1})
-p, pv = load(plant_path, "plant", {"wind_model": 1})
-p_meas = [pv[n] for n in MEAS]; c_meas = [cv[n] for n in MEAS]
-c_cmd = [cv[n] for n in CMD]; p_cmd = [pv[n] for n in CMD]
-ds = [0.0, 0.0]
-pc = time.perf_counter
-t0 = pc()
-for k in range(steps):
-    t = k * h
-    c.setReal(c_meas, p.getReal(p_meas))
-    a = pc(); c.doStep(currentCommunicationPoint=t, communicationStepSize=h); ds[0] += pc() - a
-    p.setReal(p_cmd, c.getReal(c_cmd))
-    a = pc(); p.doStep(currentCommunicationPoint=t, communicationStepSize=h); ds[1] += pc() - a
-total = pc() - t0
-for s in (c, p):
-    s.terminate(); s.freeInstance()
-print(json.dumps({"steps": steps, "total": total, "do_step": ds}))
-"#;
-
 fn fmpy_loop(
     python: &Path,
+    script: &Path,
     fmus: &StudyFmus,
     controller: i32,
     steps: usize,
     h: f64,
 ) -> Result<LoopTime, String> {
     let out = Command::new(python)
-        .arg("-c")
-        .arg(FMPY_LOOP)
+        .arg(script)
         .arg(&fmus.controller)
         .arg(&fmus.plant)
         .arg(controller.to_string())
@@ -272,9 +233,19 @@ pub fn run(opts: &BenchOptions, note: &dyn Fn(&str)) -> Result<Vec<BenchResult>,
     let mut results = Vec::new();
     for name in &opts.controllers {
         let spec = RunSpec::new(1, name, "default").map_err(|e| e.to_string())?;
-        let code = match &spec.overrides()[0].1 {
-            Literal::Int(i) => *i as i32,
-            _ => unreachable!("RunSpec::overrides gives the controller code first"),
+        // The raw loop sets the enumeration by its value: the item's, from the description.
+        let (var, lit) = &spec.overrides()[0];
+        let md = ctrl.model_description();
+        let sv = md
+            .variable(&var.var)
+            .ok_or_else(|| format!("the controller FMU has no variable '{}'", var.var))?;
+        let code = match fmi2_import::master::typed_value(md, sv, lit)? {
+            fmi2_import::fmu::Value::Integer(i) => i,
+            other => {
+                return Err(format!(
+                    "controller = {other:?} is not an enumeration value"
+                ));
+            }
         };
         let mut best_master: Option<LoopTime> = None;
         let mut best_raw: Option<LoopTime> = None;
@@ -305,9 +276,9 @@ pub fn run(opts: &BenchOptions, note: &dyn Fn(&str)) -> Result<Vec<BenchResult>,
             ));
             let r = raw_loop(&ctrl, &plant, code, steps, h).map_err(|e| e.to_string())?;
             best_raw = Some(best_raw.map_or(r, |b| b.better(r)));
-            if let Some(py) = &opts.python {
+            if let (Some(py), Some(script)) = (&opts.python, &opts.fmpy_loop) {
                 note(&format!("{name}: fmpy loop ({}/{})", rep + 1, opts.repeat));
-                let f = fmpy_loop(py, &opts.fmus, code, steps, h);
+                let f = fmpy_loop(py, script, &opts.fmus, code, steps, h);
                 best_fmpy = Some(match (best_fmpy, f) {
                     (Some(Ok(b)), Ok(f)) => Ok(b.better(f)),
                     (_, f) => f,

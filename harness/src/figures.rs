@@ -8,7 +8,7 @@ use std::sync::OnceLock;
 
 use plotters::prelude::*;
 
-use crate::table::Table;
+use fmi2_import::table::Table;
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 const FONT_CANDIDATES: [&str; 3] = [

@@ -1,14 +1,9 @@
-//! The harness: imports FMI 2.0 co-simulation FMUs through their C ABI only and drives them.
+//! The quadcopter study application (docs/design.md §7): packages the two FMUs, runs the
+//! paper's study and user studies through them with the generic importer `fmi2-import`, and
+//! writes tables, CSVs, JSON lines and figures; Monte Carlo sweeps. Only `main` prints.
 
 pub mod bench;
 pub mod figures;
-pub mod fmu;
-pub mod master;
 pub mod package;
-pub mod simulate;
 pub mod study;
 pub mod sweep;
-pub mod system;
-pub mod table;
-
-pub use fmu::{Fmu, FmuError, Instance, LogRecord, Status, StepOutcome};

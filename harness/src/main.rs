@@ -14,12 +14,12 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use harness::fmu::Fmu;
-use harness::master::{End, Master, RunOptions};
+use fmi2_import::fmu::Fmu;
+use fmi2_import::master::{End, Master, RunOptions};
+use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
+use fmi2_import::system::{Literal, System, VarRef};
 use harness::package::{self, PackageOptions};
-use harness::simulate::{self, SimEnd, SimulateOptions};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
-use harness::system::{Literal, System, VarRef};
 use harness::{bench, sweep};
 
 #[derive(Parser, Debug)]
@@ -425,7 +425,7 @@ fn name_value(s: &str) -> Result<(String, Literal), String> {
     Ok((n.trim().to_string(), Literal::Text(v.trim().to_string())))
 }
 
-fn write_table(table: &harness::table::Table, output: Option<&Path>) -> Result<(), String> {
+fn write_table(table: &fmi2_import::table::Table, output: Option<&Path>) -> Result<(), String> {
     match output {
         Some(p) => table.write_csv(p),
         None => table
@@ -574,12 +574,14 @@ fn bench_cmd(cli: &Cli, a: &BenchArgs) -> Result<ExitCode, String> {
     let root = package::workspace_root();
     let python = root.join(".venv/bin/python");
     let cosim = root.join("scripts/cosim.py");
+    let fmpy_loop = root.join("scripts/bench_fmpy_loop.py");
     let opts = bench::BenchOptions {
         fmus,
         controllers: a.controllers.iter().map(|c| c.trim().to_string()).collect(),
         stop: a.stop_time,
         repeat: a.repeat,
         python: python.is_file().then_some(python),
+        fmpy_loop: fmpy_loop.is_file().then_some(fmpy_loop),
         cosim: cosim.is_file().then_some(cosim),
     };
     let sp = spinner(cli, "bench");

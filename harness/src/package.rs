@@ -5,7 +5,6 @@
 //! `fmi2rsDocumentation`), so the XML always comes from the same declaration the binary
 //! dispatches on, and the packager knows the FMUs through the C ABI only.
 
-use std::ffi::{CStr, c_char};
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -177,30 +176,6 @@ pub fn win64_available() -> bool {
     target && linker
 }
 
-/// Reads a NUL-terminated string the library returns from a no-argument C function.
-fn library_string(
-    lib: &libloading::Library,
-    symbol: &str,
-    path: &Path,
-) -> Result<String, PackageError> {
-    let err = |why: String| PackageError::Library {
-        library: path.display().to_string(),
-        why,
-    };
-    // SAFETY: the symbol is `extern "C" fn() -> *const c_char` returning a static NUL-terminated
-    // string, as `fmi2-export` defines it.
-    unsafe {
-        let f: libloading::Symbol<unsafe extern "C" fn() -> *const c_char> = lib
-            .get(symbol.as_bytes())
-            .map_err(|e| err(format!("missing symbol {symbol}: {e}")))?;
-        let p = f();
-        if p.is_null() {
-            return Err(err(format!("{symbol} returned NULL")));
-        }
-        Ok(CStr::from_ptr(p).to_string_lossy().into_owned())
-    }
-}
-
 /// What [`package`] wrote.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PackageReport {
@@ -232,14 +207,16 @@ pub fn package(opts: &PackageOptions) -> Result<PackageReport, PackageError> {
         let so = target
             .join("release")
             .join(format!("lib{}.so", c.model_identifier));
-        // SAFETY: loading our own freshly built FMU library; its initialisers are Rust statics only.
-        let lib = unsafe { libloading::Library::new(&so) }.map_err(|e| PackageError::Library {
+        // The XML and the documentation page come out of the built library itself, so they
+        // always describe the declaration the binary dispatches on.
+        let [xml, doc] = fmi2_import::fmu::library_strings(
+            &so,
+            ["fmi2rsModelDescription", "fmi2rsDocumentation"],
+        )
+        .map_err(|why| PackageError::Library {
             library: so.display().to_string(),
-            why: e.to_string(),
+            why,
         })?;
-        let xml = library_string(&lib, "fmi2rsModelDescription", &so)?;
-        let doc = library_string(&lib, "fmi2rsDocumentation", &so)?;
-        drop(lib);
         let md = ModelDescription::from_xml(&xml).map_err(|e| PackageError::Invalid {
             model: c.model_identifier.into(),
             why: e.to_string(),

@@ -19,58 +19,37 @@
 
 use std::path::{Path, PathBuf};
 
+use quad_model::{Bounds, Fields, paper};
 use serde::Serialize;
-use study_metrics::{Bounds, Metrics, Sample, Violations};
+use study_metrics::{Metrics, Sample, Violations};
 
 use crate::figures::{self, PlotBounds, Trace};
-use crate::fmu::Value;
-use crate::master::{End, Master, Progress, RunOptions, RunStats, value_f64};
-use crate::system::{Literal, System, VarRef};
-use crate::table::Table;
+use fmi2_import::fmu::Value;
+use fmi2_import::master::{End, Master, Progress, RunOptions, RunStats, value_f64};
+use fmi2_import::system::{Literal, System, VarRef};
+use fmi2_import::table::Table;
 
 pub const CONTROLLERS: [&str; 4] = ["mpc", "mpc_dob", "pid", "lqr"];
 pub const TUNINGS: [&str; 2] = ["default", "paper"];
 pub const SCENARIOS: [u32; 2] = [1, 2];
-/// Scenario length (s) and communication step = controller sample period (s), SPEC §7.
-pub const DURATION: f64 = 10.0;
-pub const STEP: f64 = 0.01;
-/// Position error (m) beyond which a run counts as diverged (as `quad-controller::study`).
-pub const DIVERGED_ERR: f64 = 1e3;
+/// Scenario length (s) and communication step = controller sample period (s), docs/design.md §7.
+pub const DURATION: f64 = paper::study::DURATION;
+pub const STEP: f64 = paper::study::STEP;
+/// Position error (m) beyond which a run counts as diverged (as `quad-sim`).
+pub const DIVERGED_ERR: f64 = paper::study::DIVERGED_ERROR;
 /// The paper's Table 3: IAE per scenario and compute time per control step (s).
-pub const PAPER_IAE: [f64; 2] = [0.0134, 0.2688];
-pub const PAPER_STEP_TIME: f64 = 0.061;
+pub const PAPER_IAE: [f64; 2] = paper::table3::IAE;
+pub const PAPER_STEP_TIME: f64 = paper::table3::STEP_TIME;
 
-const DEG: f64 = std::f64::consts::PI / 180.0;
-
-/// The printed Table 1 in SI units and radians (the same expressions as `Tuning::paper`).
+/// The printed Table 1 in SI units and radians.
 pub fn paper_bounds() -> Bounds {
-    Bounds {
-        t_min: 4.5,
-        t_max: 5.5,
-        dt_max: 0.003,
-        angle_att: 5.0 * DEG,
-        dangle_att: 0.1 * DEG,
-        angle_tq: 10.0 * DEG,
-        dangle_tq: 0.15 * DEG,
-        dpsi: 0.1 * DEG,
-        taup: 17.0 * DEG,
-        dtaup: 0.1 * DEG,
-    }
+    Bounds::printed()
 }
 
 /// The controller parameters holding the enforced bounds, in `Bounds` field order.
-const BOUND_PARAMS: [&str; 10] = [
-    "T_min",
-    "T_max",
-    "dT_max",
-    "att_angle_max",
-    "att_dangle_max",
-    "tq_angle_max",
-    "tq_dangle_max",
-    "tq_dpsi_max",
-    "taup_max",
-    "dtaup_max",
-];
+fn bound_params() -> impl Iterator<Item = &'static str> {
+    Bounds::FIELDS.iter().map(|f| f.name)
+}
 const MAX_WAYPOINTS: usize = 10;
 
 /// The two FMU files of the study.
@@ -95,7 +74,7 @@ pub enum StudyError {
     #[error("study: {0}")]
     Spec(String),
     #[error(transparent)]
-    Master(#[from] crate::master::MasterError),
+    Master(#[from] fmi2_import::master::MasterError),
 }
 
 /// One run of the study: scenario, controller and tuning by name.
@@ -138,23 +117,20 @@ impl RunSpec {
 
     /// The parameter values that select this run.
     pub fn overrides(&self) -> Vec<(VarRef, Literal)> {
-        let index = |list: &[&str], name: &str| {
-            list.iter()
-                .position(|n| *n == name)
-                .map_or(0, |i| i as i64 + 1)
-        };
+        // Enumerations by item name: the FMU's modelDescription maps them to values.
+        let wind = if self.scenario == 2 { "gust" } else { "none" };
         vec![
             (
                 VarRef::new("controller", "controller"),
-                Literal::Int(index(&CONTROLLERS, &self.controller)),
+                Literal::Text(self.controller.clone()),
             ),
             (
                 VarRef::new("controller", "tuning"),
-                Literal::Int(index(&TUNINGS, &self.tuning)),
+                Literal::Text(self.tuning.clone()),
             ),
             (
                 VarRef::new("plant", "wind_model"),
-                Literal::Int(if self.scenario == 2 { 3 } else { 1 }),
+                Literal::Text(wind.into()),
             ),
         ]
     }
@@ -167,7 +143,7 @@ pub fn system(fmus: &StudyFmus, stop: f64) -> System {
         .add_fmu("plant", &fmus.plant);
     s.connect_by_name = true;
     for (from, to) in [("x_ref", "x0"), ("y_ref", "y0"), ("z_ref", "z0")] {
-        s.bindings.push(crate::system::Connection::new(
+        s.bindings.push(fmi2_import::system::Connection::new(
             VarRef::new("controller", from),
             VarRef::new("plant", to),
         ));
@@ -176,9 +152,8 @@ pub fn system(fmus: &StudyFmus, stop: f64) -> System {
 }
 
 fn probes() -> Vec<VarRef> {
-    let mut p: Vec<VarRef> = BOUND_PARAMS
-        .iter()
-        .map(|n| VarRef::new("controller", *n))
+    let mut p: Vec<VarRef> = bound_params()
+        .map(|n| VarRef::new("controller", n))
         .collect();
     for n in ["T_prev0", "n_waypoints"] {
         p.push(VarRef::new("controller", n));
@@ -366,7 +341,7 @@ pub fn run(
             (out.table, out.probes, out.stats, stop)
         }
         Err(f) => {
-            let plant_failed = matches!(&*f.error, crate::master::MasterError::Fmu { unit, .. } if unit == "plant");
+            let plant_failed = matches!(&*f.error, fmi2_import::master::MasterError::Fmu { unit, .. } if unit == "plant");
             if !plant_failed || f.table.rows.is_empty() {
                 return Err(fail(f.error.to_string(), f.table));
             }
@@ -387,7 +362,9 @@ pub fn run(
     }
     let num = |i: usize| f64_probe(&values[i], &probes[i].var);
     let res = (|| -> Result<_, String> {
-        let b: Vec<f64> = (0..BOUND_PARAMS.len()).map(num).collect::<Result<_, _>>()?;
+        let b: Vec<f64> = (0..Bounds::FIELDS.len())
+            .map(num)
+            .collect::<Result<_, _>>()?;
         let enforced = Bounds {
             t_min: b[0],
             t_max: b[1],
@@ -400,7 +377,7 @@ pub fn run(
             taup: b[8],
             dtaup: b[9],
         };
-        let base = BOUND_PARAMS.len();
+        let base = Bounds::FIELDS.len();
         // The thrust before the first sample, T_{-1} of the first rate check: the controller's
         // T_prev0 (the plant's hover).
         let hover = num(base)?;
@@ -728,14 +705,12 @@ mod tests {
         let s = RunSpec::new(2, "pid", "paper").unwrap();
         assert_eq!(s.label(), "s2_pid_paper");
         let o = s.overrides();
-        assert_eq!(
-            o[0],
-            (VarRef::new("controller", "controller"), Literal::Int(3))
-        );
-        assert_eq!(o[1], (VarRef::new("controller", "tuning"), Literal::Int(2)));
-        assert_eq!(o[2], (VarRef::new("plant", "wind_model"), Literal::Int(3)));
+        let text = |s: &str| Literal::Text(s.into());
+        assert_eq!(o[0], (VarRef::new("controller", "controller"), text("pid")));
+        assert_eq!(o[1], (VarRef::new("controller", "tuning"), text("paper")));
+        assert_eq!(o[2], (VarRef::new("plant", "wind_model"), text("gust")));
         assert!(RunSpec::new(1, "mpc", "fast").is_err());
         assert!(RunSpec::new(1, "nn", "default").is_err());
-        assert_eq!(paper_bounds().dtaup, 0.1 * DEG);
+        assert_eq!(paper_bounds().dtaup, 0.1 * std::f64::consts::PI / 180.0);
     }
 }

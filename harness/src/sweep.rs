@@ -14,9 +14,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use study_metrics::Metrics;
 
-use crate::master::{Master, Progress};
 use crate::study::{self, RunSpec, StudyFmus};
-use crate::system::{Literal, VarRef};
+use fmi2_import::master::{Master, Progress};
+use fmi2_import::system::{Literal, VarRef};
 
 /// One value per rayon worker thread, made on first use in that thread (each worker opens its
 /// own FMUs once, however rayon splits the work).
@@ -108,14 +108,14 @@ impl Draw {
         let plant = |n: &str, v: Literal| (VarRef::new("plant", n), v);
         let mut o = match self.wind {
             WindDraw::Dryden { seed, intensity } => vec![
-                plant("wind_model", Literal::Int(4)),
+                plant("wind_model", Literal::Text("dryden".into())),
                 plant("wind_seed", Literal::Int(i64::from(seed))),
                 plant("wind_intensity", Literal::Real(intensity)),
             ],
             WindDraw::Gust { vmax, dir_deg } => {
                 let a = dir_deg.to_radians();
                 vec![
-                    plant("wind_model", Literal::Int(3)),
+                    plant("wind_model", Literal::Text("gust".into())),
                     plant("wind_vmax", Literal::Real(vmax)),
                     plant("wind_dir_x", Literal::Real(a.cos())),
                     plant("wind_dir_y", Literal::Real(a.sin())),
@@ -414,7 +414,7 @@ mod tests {
                 .map(|(_, v)| v.clone())
                 .unwrap()
         };
-        assert_eq!(get("plant", "wind_model"), Literal::Int(3));
+        assert_eq!(get("plant", "wind_model"), Literal::Text("gust".into()));
         assert_eq!(get("controller", "model_m"), Literal::Real(0.5 * 1.1));
         assert_eq!(get("controller", "model_Iyy"), Literal::Real(2.0 * 0.9));
         match get("plant", "wind_dir_y") {

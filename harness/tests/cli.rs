@@ -2,7 +2,7 @@
 //! call and the time, with a non-zero exit and no panic; the rows recorded before a failure are
 //! still written; `simulate` records like `fmpy simulate`.
 
-#[path = "c_master/support.rs"]
+#[path = "../import/tests/c_master/support.rs"]
 mod support;
 
 use std::path::Path;

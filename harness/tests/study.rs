@@ -1,5 +1,5 @@
 //! The study through the FMUs (`harness study --json`) reproduces the in-process study
-//! (`closed_loop --json` of quad-controller) on iae, rmse, max_err (to 1e-9) and violations
+//! (`closed_loop --json` of quad-sim) on iae, rmse, max_err (to 1e-9) and violations
 //! (exactly), for every scenario and controller, in both tunings, with the same JSON fields in
 //! the same order.
 //!
@@ -115,7 +115,7 @@ fn study_through_the_fmus_equals_the_in_process_study() {
                 "--release",
                 "-q",
                 "-p",
-                "quad-controller",
+                "quad-sim",
                 "--example",
                 "closed_loop",
                 "--",
@@ -158,6 +158,48 @@ fn study_through_the_fmus_equals_the_in_process_study() {
         "the FMU sources changed while the test ran: rerun it"
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The committed study of the default tuning (tests/data/study_default.jsonl, recorded before the
+/// crates were split by role): every figure but the wall-clock step times, bit for bit. A change
+/// of behaviour must show here and be recorded on purpose (`UPDATE_GOLDEN=1`).
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "release only: cargo test --release -p harness --test study"
+)]
+fn default_study_is_bitwise_the_recorded_one() {
+    fmu_dir();
+    let out = run(
+        Command::new(env!("CARGO_BIN_EXE_harness"))
+            .current_dir(root())
+            .args(["study", "--json", "--quiet", "--tuning", "default"]),
+        "harness study --json",
+    );
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/study_default.jsonl");
+    let strip = |m: &serde_json::Map<String, Value>| -> String {
+        let mut m = m.clone();
+        m.retain(|k, _| !k.starts_with("step_us"));
+        serde_json::to_string(&m).expect("a JSON object")
+    };
+    let now: Vec<String> = json_lines(&out, "harness").iter().map(strip).collect();
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&golden, now.join("\n") + "\n").expect("write the golden file");
+        return;
+    }
+    let text = std::fs::read_to_string(&golden).expect("the golden file");
+    let recorded: Vec<String> = text
+        .lines()
+        .map(|l| match serde_json::from_str::<Value>(l) {
+            Ok(Value::Object(m)) => strip(&m),
+            other => panic!("golden file: not a JSON object line: {l} ({other:?})"),
+        })
+        .collect();
+    // serde_json prints each float in its shortest round-trip form: equal text is equal bits.
+    for (a, b) in now.iter().zip(&recorded) {
+        assert_eq!(a, b, "the study changed");
+    }
+    assert_eq!(now.len(), recorded.len());
 }
 
 fn harness_cmd(args: &[&str]) -> std::process::Output {

@@ -1,5 +1,5 @@
 """Metrics of one closed-loop run, a line-by-line port of the Rust crate `study-metrics`
-(study-metrics/src/lib.rs), so the scripts, the in-process study and the harness agree.
+(harness/metrics/src/lib.rs), so the scripts, the in-process study and the harness agree.
 
 Definitions on the sample grid t_k = k dt, k = 0..N-1 (the samples at which the controller acted):
 - e_k = |xi_ref(t_k) - xi(t_k)| (Euclidean); IAE = dt sum e_k; RMSE = sqrt(mean e_k^2); max_err = max e_k.
@@ -22,6 +22,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from . import paper
+
 #: Relative tolerance of a violation (study-metrics VIOLATION_RTOL).
 VIOLATION_RTOL = 1e-9
 
@@ -33,11 +35,8 @@ CHECK_NAMES = (
     "tau'_phi", "tau'_theta", "tau'_psi", "dtau'_phi", "dtau'_theta", "dtau'_psi",
 )
 
-#: The fields of a metrics record, in the order of the Rust `Metrics` struct.
-METRIC_FIELDS = (
-    "iae", "rmse", "max_err", "violations", "violations_paper", "worst_violation", "effort",
-    "step_us_p50", "step_us_p99", "step_us_max", "solver_failures",
-)
+#: The fields of a metrics record, in the order of the Rust `Metrics` struct (paper.toml).
+METRIC_FIELDS = paper.METRIC_FIELDS
 
 
 @dataclass(frozen=True)
@@ -59,33 +58,12 @@ class Bounds:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-#: Table 1 exactly as printed in the paper (SI, rad).
-PAPER_BOUNDS = Bounds(
-    t_min=4.5,
-    t_max=5.5,
-    dt_max=0.003,
-    angle_att=5.0 * DEG,
-    dangle_att=0.1 * DEG,
-    angle_tq=10.0 * DEG,
-    dangle_tq=0.15 * DEG,
-    dpsi=0.1 * DEG,
-    taup=17.0 * DEG,
-    dtaup=0.1 * DEG,
-)
+#: Controller FMU parameter that holds each bound (the keys of paper.toml's Table 1, in the order
+#: of the `Bounds` fields).
+BOUND_PARAMETERS = dict(zip((f.name for f in fields(Bounds)), paper.TABLE1))
 
-#: Controller FMU parameter that holds each bound (docs/fmu-interface.md).
-BOUND_PARAMETERS = {
-    "t_min": "T_min",
-    "t_max": "T_max",
-    "dt_max": "dT_max",
-    "angle_att": "att_angle_max",
-    "dangle_att": "att_dangle_max",
-    "angle_tq": "tq_angle_max",
-    "dangle_tq": "tq_dangle_max",
-    "dpsi": "tq_dpsi_max",
-    "taup": "taup_max",
-    "dtaup": "dtaup_max",
-}
+#: Table 1 exactly as printed in the paper (SI, rad).
+PAPER_BOUNDS = Bounds(**{k: paper.TABLE1[p] for k, p in BOUND_PARAMETERS.items()})
 
 
 @dataclass

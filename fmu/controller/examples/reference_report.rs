@@ -7,8 +7,8 @@
 
 use quad_controller::reference::enforced_bounds;
 use quad_controller::{Reference, ReferenceConfig, Tuning};
-use quad_plant::QuadParams;
-use study_metrics::Bounds;
+use quad_model::Bounds;
+use quad_model::QuadParams;
 
 fn show(title: &str, r: &Reference, dt: f64, bounds: &[(&str, Bounds)]) {
     let rep = r.bound_report(dt);

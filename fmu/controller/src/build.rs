@@ -7,7 +7,7 @@ use crate::controller::{Controller, ControllerError, ControllerKind};
 use crate::mpc::TwoLayerMpc;
 use crate::reference::{DerivativeLimits, Reference, ReferenceConfig, ReferenceError};
 use crate::tuning::Tuning;
-use quad_plant::QuadParams;
+use quad_model::QuadParams;
 use std::sync::Arc;
 
 /// Builds the controller `kind` for `tuning` with the nominal `model`, tracking `reference`.

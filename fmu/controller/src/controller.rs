@@ -1,7 +1,7 @@
 //! The one interface every controller implements (issue 2 item 6): measurement and time in,
 //! `(T, tau)` plus diagnostics out.
 
-use quad_plant::{State, Wrench};
+use quad_model::{State, Wrench};
 use serde::{Deserialize, Serialize};
 
 /// Which controller: the FMU's `controller` enumeration, in this order (1-based there).
@@ -27,6 +27,16 @@ impl ControllerKind {
 
     pub fn from_name(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// One line on what the controller is (the FMU's enumeration item description).
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::Mpc => "two-layer MPC of the paper",
+            Self::MpcDob => "two-layer MPC with a disturbance observer and re-targeted inputs",
+            Self::Pid => "cascaded PID with reference feed-forward through the CTC",
+            Self::Lqr => "discrete LQR on the two layers' linear models",
+        }
     }
 }
 
@@ -81,6 +91,49 @@ pub struct Diagnostics {
     pub step_time: f64,
 }
 
+impl quad_model::Fields for Diagnostics {
+    /// The real diagnostics as the controller FMU names its outputs.
+    const FIELDS: &'static [quad_model::Field<Diagnostics>] = &[
+        quad_model::field!(
+            "phi_star",
+            "rad",
+            "deg",
+            "first planned roll of the attitude layer (angle command of the baselines)",
+            phi_star
+        ),
+        quad_model::field!(
+            "theta_star",
+            "rad",
+            "deg",
+            "first planned pitch of the attitude layer",
+            theta_star
+        ),
+        quad_model::field!("tau_prime", named ["phi", "theta", "psi"], "rad/s2", "deg/s2", "applied virtual input tau'", tau_prime),
+        quad_model::field!(
+            "att_solve_time",
+            "s",
+            "",
+            "wall time of the attitude QP solve",
+            attitude.solve_time
+        ),
+        quad_model::field!(
+            "tq_solve_time",
+            "s",
+            "",
+            "wall time of the torque-layer QP solves",
+            torque.solve_time
+        ),
+        quad_model::field!(
+            "step_time",
+            "s",
+            "",
+            "wall time of the whole controller tick",
+            step_time
+        ),
+        quad_model::field!("d_hat", named ["x", "y", "z"], "m/s2", "", "disturbance-acceleration estimate (mpc_dob)", d_hat),
+    ];
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControllerError {
     #[error("invalid configuration: {0}")]
@@ -88,7 +141,7 @@ pub enum ControllerError {
     #[error("reference: {0}")]
     Reference(#[from] crate::reference::ReferenceError),
     #[error("parameters: {0}")]
-    Params(#[from] quad_plant::ParamError),
+    Params(#[from] quad_model::ParamError),
     #[error("solver setup failed in the {layer} layer: {msg}")]
     Solver { layer: &'static str, msg: String },
     #[error("saved controller state is unusable: {0}")]

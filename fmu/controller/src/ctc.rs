@@ -2,8 +2,8 @@
 //! `V = I W_dot eta_dot + (W eta_dot) x (I W eta_dot)`, the law `tau = M tau' + V` turns the
 //! rotational dynamics into three double integrators `eta_ddot = tau'`.
 
-use quad_plant::QuadParams;
-use quad_plant::kinematics::{cross, mat_vec, w_dot, w_matrix};
+use quad_model::QuadParams;
+use quad_model::kinematics::{cross, mat_vec, w_dot, w_matrix};
 
 /// `tau = M(eta) tau' + V(eta, eta_dot)` (N m) for the model's inertia.
 pub fn ctc_torque(
@@ -25,7 +25,7 @@ pub fn ctc_torque(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use quad_plant::kinematics::eta_dot_from_omega;
+    use quad_model::kinematics::eta_dot_from_omega;
 
     /// Applying the CTC torque to the rigid body yields `eta_ddot = tau'` (checked by finite
     /// differences of `eta_dot` along the body dynamics).

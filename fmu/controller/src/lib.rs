@@ -10,7 +10,6 @@ pub mod ctc;
 pub mod mpc;
 pub mod reference;
 pub mod riccati;
-pub mod study;
 pub mod tuning;
 
 pub use baselines::{Lqr, Pid, PidGains};

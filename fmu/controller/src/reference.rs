@@ -27,9 +27,9 @@ mod tests;
 
 use crate::tuning::Tuning;
 use jet::Jet;
-use quad_plant::QuadParams;
+use quad_model::Bounds;
+use quad_model::QuadParams;
 use serde::{Deserialize, Serialize};
-use study_metrics::Bounds;
 
 /// Highest spline degree supported: `sample` works on fixed-size arrays (no allocation).
 pub const MAX_DEGREE: usize = 9;
@@ -126,6 +126,33 @@ pub struct RefSample {
     pub eta_ddot: [f64; 3],
     /// Flat thrust `m |a|` (N), `a = acc + g e3 - F_drag(vel)/m`.
     pub thrust: f64,
+}
+
+impl quad_model::Fields for RefSample {
+    /// What the controller FMU reports of the reference, named as the state with `_ref`.
+    const FIELDS: &'static [quad_model::Field<RefSample>] = &[
+        quad_model::field!(
+            "x",
+            "m",
+            "",
+            "reference position north at the sample",
+            pos[0]
+        ),
+        quad_model::field!("y", "m", "", "reference position east", pos[1]),
+        quad_model::field!("z", "m", "", "reference position up", pos[2]),
+        quad_model::field!("vx", "m/s", "", "reference velocity north", vel[0]),
+        quad_model::field!("vy", "m/s", "", "reference velocity east", vel[1]),
+        quad_model::field!("vz", "m/s", "", "reference velocity up", vel[2]),
+        quad_model::field!(
+            "phi",
+            "rad",
+            "deg",
+            "flat roll reference (docs/design.md §4)",
+            eta[0]
+        ),
+        quad_model::field!("theta", "rad", "deg", "flat pitch reference", eta[1]),
+        quad_model::field!("psi", "rad", "deg", "yaw reference", eta[2]),
+    ];
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -2,6 +2,7 @@
 //! `default` changes only what SPEC §9/§9b and this project's measurements show must change.
 //! Every departure is listed in the README's tuning table with its measured effect.
 
+use quad_model::field;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -17,10 +18,20 @@ impl TuningKind {
             Self::Paper => "paper",
         }
     }
+    pub const ALL: [TuningKind; 2] = [Self::Default, Self::Paper];
+
     pub fn from_name(s: &str) -> Option<Self> {
-        [Self::Default, Self::Paper]
-            .into_iter()
-            .find(|k| k.name() == s)
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// One line on what the tuning is (the FMU's enumeration item description).
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::Default => {
+                "the project's tuning (docs/design.md §6b: each change from the paper, measured)"
+            }
+            Self::Paper => "Tables 1-2 exactly as printed",
+        }
     }
 }
 
@@ -79,34 +90,35 @@ pub struct Tuning {
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 impl Tuning {
-    /// Tables 1 and 2 exactly as printed.
+    /// Tables 1 and 2 exactly as printed (data/paper.toml of `quad-model`).
     pub fn paper() -> Self {
+        use quad_model::paper::{table1, table2};
         Self {
             kind: TuningKind::Paper,
-            dt: 0.01,
+            dt: quad_model::paper::study::STEP,
             attitude: AttitudeTuning {
-                np: 10,
-                qx: [150.0, 150.0, 150.0, 1.0, 1.0, 1.0],
-                qu: [1.0, 5.0, 5.0],
-                qdu: [0.01, 0.01, 0.01],
-                qtx: [150.0, 150.0, 200.0, 1.0, 1.0, 1.0],
-                angle_max: 5.0 * DEG,
-                dangle_max: 0.1 * DEG,
-                t_min: 4.5,
-                t_max: 5.5,
-                dt_max: 0.003,
+                np: table2::attitude::NP,
+                qx: table2::attitude::QX,
+                qu: table2::attitude::QU,
+                qdu: table2::attitude::QDU,
+                qtx: table2::attitude::QTX,
+                angle_max: table1::ATT_ANGLE_MAX_DEG * DEG,
+                dangle_max: table1::ATT_DANGLE_MAX_DEG * DEG,
+                t_min: table1::T_MIN,
+                t_max: table1::T_MAX,
+                dt_max: table1::DT_MAX,
             },
             torque: TorqueTuning {
-                np: 8,
-                qx: [1000.0, 1000.0, 1000.0, 1.0, 1.0, 1.0],
-                qu: [1.5, 1.5, 1.0],
-                qdu: [0.0, 0.0, 0.0],
-                qtx: [100.0; 6],
-                angle_max: 10.0 * DEG,
-                dangle_max: 0.15 * DEG,
-                dpsi_max: 0.1 * DEG,
-                taup_max: 17.0 * DEG,
-                dtaup_max: 0.1 * DEG,
+                np: table2::torque::NP,
+                qx: table2::torque::QX,
+                qu: table2::torque::QU,
+                qdu: table2::torque::QDU,
+                qtx: table2::torque::QTX,
+                angle_max: table1::TQ_ANGLE_MAX_DEG * DEG,
+                dangle_max: table1::TQ_DANGLE_MAX_DEG * DEG,
+                dpsi_max: table1::TQ_DPSI_MAX_DEG * DEG,
+                taup_max: table1::TAUP_MAX_DEG * DEG,
+                dtaup_max: table1::DTAUP_MAX_DEG * DEG,
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
@@ -199,4 +211,108 @@ impl Tuning {
         }
         Ok(())
     }
+}
+
+const ATT_STATE: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+const ATT_INPUT: [&str; 3] = ["T", "phi", "theta"];
+const TQ_STATE: [&str; 6] = ["phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot"];
+const TQ_INPUT: [&str; 3] = ["tau'_phi", "tau'_theta", "tau'_psi"];
+
+impl quad_model::Fields for Tuning {
+    /// Every real bound and weight of Tables 1-2, the sample period and the slack weight, as the
+    /// controller FMU names its parameters. The bounds carry the names of `Bounds::FIELDS`.
+    const FIELDS: &'static [quad_model::Field<Tuning>] = &[
+        field!(
+            "sample_period",
+            "s",
+            "",
+            "controller sample period; a communication step must be an integer multiple",
+            dt
+        ),
+        field!(
+            "att_angle_max",
+            "rad",
+            "deg",
+            "attitude layer: |phi|, |theta| bound (Table 1)",
+            attitude.angle_max
+        ),
+        field!(
+            "att_dangle_max",
+            "rad",
+            "deg",
+            "attitude layer: per-step change of phi, theta (Table 1)",
+            attitude.dangle_max
+        ),
+        field!(
+            "T_min",
+            "N",
+            "",
+            "attitude layer: thrust lower bound (Table 1)",
+            attitude.t_min
+        ),
+        field!(
+            "T_max",
+            "N",
+            "",
+            "attitude layer: thrust upper bound (Table 1)",
+            attitude.t_max
+        ),
+        field!(
+            "dT_max",
+            "N",
+            "",
+            "attitude layer: per-step change of the thrust (Table 1)",
+            attitude.dt_max
+        ),
+        field!(
+            "tq_angle_max",
+            "rad",
+            "deg",
+            "torque layer: |phi|, |theta| bound, soft (Table 1)",
+            torque.angle_max
+        ),
+        field!(
+            "tq_dangle_max",
+            "rad",
+            "deg",
+            "torque layer: per-step change of phi, theta, soft (Table 1)",
+            torque.dangle_max
+        ),
+        field!(
+            "tq_dpsi_max",
+            "rad",
+            "deg",
+            "torque layer: per-step change of psi, soft (Table 1)",
+            torque.dpsi_max
+        ),
+        field!(
+            "taup_max",
+            "rad/s2",
+            "deg/s2",
+            "torque layer: |tau'| bound (Table 1)",
+            torque.taup_max
+        ),
+        field!(
+            "dtaup_max",
+            "rad/s2",
+            "deg/s2",
+            "torque layer: per-step change of tau' (Table 1)",
+            torque.dtaup_max
+        ),
+        field!(
+            "slack_weight",
+            "",
+            "",
+            "L1 penalty on the slack of the soft angle constraints",
+            slack_weight
+        ),
+        field!("att_Qx", numbered ATT_STATE, "", "", "attitude layer state weight (Table 2)", attitude.qx),
+        field!("att_Qu", numbered ATT_INPUT, "", "", "attitude layer input weight (Table 2)", attitude.qu),
+        field!("att_Qdu", numbered ATT_INPUT, "", "", "attitude layer input-rate weight (Table 2)", attitude.qdu),
+        field!("att_Qtx", numbered ATT_STATE, "", "", "attitude layer terminal weight (Table 2)", attitude.qtx),
+        field!("tq_Qx", numbered TQ_STATE, "", "", "torque layer state weight (Table 2)", torque.qx),
+        field!("tq_Qu", numbered TQ_INPUT, "", "", "torque layer input weight (Table 2)", torque.qu),
+        field!("tq_Qdu", numbered TQ_INPUT, "", "", "torque layer input-rate weight (Table 2)", torque.qdu),
+        field!("tq_Qtx", numbered TQ_STATE, "", "", "torque layer terminal weight (Table 2)", torque.qtx),
+    ];
 }

@@ -60,11 +60,11 @@ impl Default for Capabilities {
 }
 
 /// Reads a value from the model.
-pub type Getter<M, T> = fn(&M) -> T;
+pub type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
 /// Writes a value into the model; `Err` refuses it (the model must then be left unchanged).
-pub type Setter<M, T> = fn(&mut M, T) -> Result<(), String>;
+pub type Setter<M, T> = Box<dyn Fn(&mut M, T) -> Result<(), String> + Send + Sync>;
 /// Writes a String value into the model.
-pub type StrSetter<M> = fn(&mut M, &str) -> Result<(), String>;
+pub type StrSetter<M> = Box<dyn Fn(&mut M, &str) -> Result<(), String> + Send + Sync>;
 
 /// Attributes every variable has.
 #[derive(Clone, Debug)]
@@ -353,8 +353,11 @@ impl<M> RealHandle<'_, M> {
         self.spec.start = Some(start);
         self
     }
-    pub fn setter(self, set: Setter<M, f64>) -> Self {
-        self.spec.set = Some(set);
+    pub fn setter(
+        self,
+        set: impl Fn(&mut M, f64) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.spec.set = Some(Box::new(set));
         self
     }
     /// A unit declared with [`DeclarationBuilder::unit`].
@@ -415,8 +418,11 @@ impl<M> IntegerHandle<'_, M> {
         self.spec.start = Some(start);
         self
     }
-    pub fn setter(self, set: Setter<M, i32>) -> Self {
-        self.spec.set = Some(set);
+    pub fn setter(
+        self,
+        set: impl Fn(&mut M, i32) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.spec.set = Some(Box::new(set));
         self
     }
     pub fn quantity(self, quantity: impl Into<String>) -> Self {
@@ -446,8 +452,11 @@ impl<M> EnumHandle<'_, M> {
         self.spec.start = Some(start);
         self
     }
-    pub fn setter(self, set: Setter<M, i32>) -> Self {
-        self.spec.set = Some(set);
+    pub fn setter(
+        self,
+        set: impl Fn(&mut M, i32) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.spec.set = Some(Box::new(set));
         self
     }
     pub fn min(self, min: i32) -> Self {
@@ -472,8 +481,11 @@ impl<M> BooleanHandle<'_, M> {
         self.spec.start = Some(start);
         self
     }
-    pub fn setter(self, set: Setter<M, bool>) -> Self {
-        self.spec.set = Some(set);
+    pub fn setter(
+        self,
+        set: impl Fn(&mut M, bool) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.spec.set = Some(Box::new(set));
         self
     }
 }
@@ -490,8 +502,11 @@ impl<M> StringHandle<'_, M> {
         self.spec.start = Some(start.into());
         self
     }
-    pub fn setter(self, set: StrSetter<M>) -> Self {
-        self.spec.set = Some(set);
+    pub fn setter(
+        self,
+        set: impl Fn(&mut M, &str) -> Result<(), String> + Send + Sync + 'static,
+    ) -> Self {
+        self.spec.set = Some(Box::new(set));
         self
     }
 }
@@ -670,7 +685,12 @@ impl<M: 'static> DeclarationBuilder<M> {
     }
 
     /// Declares a Real variable (default: local, continuous).
-    pub fn real(&mut self, name: &str, get: Getter<M, f64>) -> RealHandle<'_, M> {
+    pub fn real(
+        &mut self,
+        name: &str,
+        get: impl Fn(&M) -> f64 + Send + Sync + 'static,
+    ) -> RealHandle<'_, M> {
+        let get: Getter<M, f64> = Box::new(get);
         let v = self.push(
             name,
             Variability::Continuous,
@@ -697,7 +717,12 @@ impl<M: 'static> DeclarationBuilder<M> {
     }
 
     /// Declares an Integer variable (default: local, discrete).
-    pub fn integer(&mut self, name: &str, get: Getter<M, i32>) -> IntegerHandle<'_, M> {
+    pub fn integer(
+        &mut self,
+        name: &str,
+        get: impl Fn(&M) -> i32 + Send + Sync + 'static,
+    ) -> IntegerHandle<'_, M> {
+        let get: Getter<M, i32> = Box::new(get);
         let v = self.push(
             name,
             Variability::Discrete,
@@ -726,8 +751,9 @@ impl<M: 'static> DeclarationBuilder<M> {
         &mut self,
         name: &str,
         declared_type: &str,
-        get: Getter<M, i32>,
+        get: impl Fn(&M) -> i32 + Send + Sync + 'static,
     ) -> EnumHandle<'_, M> {
+        let get: Getter<M, i32> = Box::new(get);
         let v = self.push(
             name,
             Variability::Discrete,
@@ -752,7 +778,12 @@ impl<M: 'static> DeclarationBuilder<M> {
     }
 
     /// Declares a Boolean variable (default: local, discrete).
-    pub fn boolean(&mut self, name: &str, get: Getter<M, bool>) -> BooleanHandle<'_, M> {
+    pub fn boolean(
+        &mut self,
+        name: &str,
+        get: impl Fn(&M) -> bool + Send + Sync + 'static,
+    ) -> BooleanHandle<'_, M> {
+        let get: Getter<M, bool> = Box::new(get);
         let v = self.push(
             name,
             Variability::Discrete,
@@ -773,7 +804,12 @@ impl<M: 'static> DeclarationBuilder<M> {
     }
 
     /// Declares a String variable (default: local, discrete).
-    pub fn string(&mut self, name: &str, get: Getter<M, String>) -> StringHandle<'_, M> {
+    pub fn string(
+        &mut self,
+        name: &str,
+        get: impl Fn(&M) -> String + Send + Sync + 'static,
+    ) -> StringHandle<'_, M> {
+        let get: Getter<M, String> = Box::new(get);
         let v = self.push(
             name,
             Variability::Discrete,
@@ -791,6 +827,60 @@ impl<M: 'static> DeclarationBuilder<M> {
             unreachable!("pushed a String")
         };
         StringHandle { common, spec }
+    }
+
+    /// Declares a Real variable that reads and writes one value of a part `T` of the model,
+    /// reached through `part` and `part_mut`, with the element accessors `get` and `set`: for
+    /// variables declared from tables of fields (one declaration per variable, next to the
+    /// field it reads). The setter refuses a value that is not finite.
+    pub fn real_field<T: 'static>(
+        &mut self,
+        name: &str,
+        part: fn(&M) -> &T,
+        part_mut: fn(&mut M) -> &mut T,
+        get: impl Fn(&T) -> f64 + Send + Sync + 'static,
+        set: impl Fn(&mut T, f64) + Send + Sync + 'static,
+    ) -> RealHandle<'_, M> {
+        self.real(name, move |m| get(part(m))).setter(move |m, v| {
+            if !v.is_finite() {
+                return Err(format!("{v} is not a finite number"));
+            }
+            set(part_mut(m), v);
+            Ok(())
+        })
+    }
+
+    /// Declares an Enumeration variable of the type `declared_type` whose items are the Rust
+    /// values `items`, in order (FMI values 1, 2, ...): the model reads and writes `E`, never the
+    /// integer. The start value is `start`.
+    pub fn enumeration_field<E: Copy + PartialEq + Send + Sync + 'static>(
+        &mut self,
+        name: &str,
+        declared_type: &str,
+        items: &'static [E],
+        start: E,
+        get: fn(&M) -> E,
+        set: fn(&mut M, E),
+    ) -> EnumHandle<'_, M> {
+        let value_of = move |e: E| {
+            items
+                .iter()
+                .position(|x| *x == e)
+                .map_or(0, |i| i as i32 + 1)
+        };
+        let start = value_of(start);
+        self.enumeration_var(name, declared_type, move |m| value_of(get(m)))
+            .start(start)
+            .setter(move |m, v| {
+                let item = usize::try_from(v - 1).ok().and_then(|i| items.get(i));
+                match item {
+                    Some(e) => {
+                        set(m, *e);
+                        Ok(())
+                    }
+                    None => Err(format!("{v} is not one of 1..={}", items.len())),
+                }
+            })
     }
 
     /// Checks the declaration against the FMI 2.0 rules (and `ModelDescription::check`),
@@ -1265,11 +1355,11 @@ impl<M> Declaration<M> {
     pub(crate) fn apply_start_values(&self, m: &mut M) -> Result<(), String> {
         for v in &self.variables {
             let r = match &v.value {
-                Value::Real(x) => x.start.zip(x.set).map(|(s, f)| f(m, s)),
-                Value::Integer(x) => x.start.zip(x.set).map(|(s, f)| f(m, s)),
-                Value::Enumeration(x) => x.start.zip(x.set).map(|(s, f)| f(m, s)),
-                Value::Boolean(x) => x.start.zip(x.set).map(|(s, f)| f(m, s)),
-                Value::String(x) => x.start.as_deref().zip(x.set).map(|(s, f)| f(m, s)),
+                Value::Real(x) => x.start.zip(x.set.as_ref()).map(|(s, f)| f(m, s)),
+                Value::Integer(x) => x.start.zip(x.set.as_ref()).map(|(s, f)| f(m, s)),
+                Value::Enumeration(x) => x.start.zip(x.set.as_ref()).map(|(s, f)| f(m, s)),
+                Value::Boolean(x) => x.start.zip(x.set.as_ref()).map(|(s, f)| f(m, s)),
+                Value::String(x) => x.start.as_deref().zip(x.set.as_ref()).map(|(s, f)| f(m, s)),
             };
             if let Some(Err(e)) = r {
                 return Err(format!(

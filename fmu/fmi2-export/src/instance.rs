@@ -604,7 +604,7 @@ impl<M: Model> Instance<M> {
             if let Err(e) = check_bounds(x, r.min, r.max) {
                 return self.refuse(&format!("{F}: {} = {x} refused: {e}", v.describe()));
             }
-            let set = r.set.expect("settable() checked the setter");
+            let set = r.set.as_ref().expect("settable() checked the setter");
             let s = self.set_one(F, v, x, set);
             if s != Status::Ok {
                 return s;
@@ -624,9 +624,9 @@ impl<M: Model> Instance<M> {
                 return s;
             }
             let (set, checked) = match &v.value {
-                Value::Integer(i) => (i.set, check_bounds(x, i.min, i.max)),
+                Value::Integer(i) => (i.set.as_ref(), check_bounds(x, i.min, i.max)),
                 Value::Enumeration(e) => (
-                    e.set,
+                    e.set.as_ref(),
                     check_bounds(x, e.min, e.max).and_then(|()| {
                         if e.values.contains(&x) {
                             Ok(())
@@ -664,7 +664,7 @@ impl<M: Model> Instance<M> {
             let Value::Boolean(b) = &v.value else {
                 unreachable!("the Boolean table holds Boolean variables")
             };
-            let set = b.set.expect("settable() checked the setter");
+            let set = b.set.as_ref().expect("settable() checked the setter");
             let s = self.set_one(F, v, x != FMI2_FALSE, set);
             if s != Status::Ok {
                 return s;
@@ -696,7 +696,7 @@ impl<M: Model> Instance<M> {
                     v.describe()
                 ));
             };
-            let set = sv.set.expect("settable() checked the setter");
+            let set = sv.set.as_ref().expect("settable() checked the setter");
             let s = self.set_one(F, v, text, set);
             if s != Status::Ok {
                 return s;

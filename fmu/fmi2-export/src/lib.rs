@@ -118,12 +118,12 @@
 #[doc(hidden)]
 pub mod abi;
 mod declaration;
-pub mod ffi;
 mod fmu_state;
 mod hash;
 mod html;
 mod instance;
 mod logger;
+mod markdown;
 pub mod si;
 mod uri;
 
@@ -134,9 +134,12 @@ pub use declaration::{
     IntegerHandle, RealHandle, STANDARD_LOG_CATEGORIES, Setter, StrSetter, StringHandle, Variable,
 };
 pub use ffi::Status;
+/// The FMI 2.0 C types, shared with importers (crate `fmi2-sys`).
+pub use fmi2_sys as ffi;
 pub use fmu_state::FORMAT_VERSION as FMU_STATE_FORMAT_VERSION;
 pub use instance::MachineState;
 pub use logger::Logger;
+pub use markdown::sync_generated_section;
 pub use model_description;
 pub use model_description::{BaseUnit, Causality, DisplayUnit, Initial, Unit, Variability};
 pub use uri::resource_path_from_uri;

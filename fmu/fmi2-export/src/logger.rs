@@ -125,7 +125,7 @@ impl Logger {
             logger(
                 self.callbacks.component_environment,
                 self.instance_name.as_ptr(),
-                status,
+                status as crate::ffi::Fmi2Status,
                 category.as_ptr(),
                 c"%s".as_ptr(),
                 message.as_ptr(),

@@ -1,10 +1,10 @@
 //! The truth plant (SPEC §2): 12-state rigid body driven by the wrench of clamped rotor
 //! speeds, quadratic drag on the air-relative velocity, wind (SPEC §3), fixed-step RK4.
 
-use crate::kinematics::{cross, eta_dot_from_omega, r_e3};
-use crate::rotors::{self, Wrench};
 use crate::wind::{Wind, WindModel};
-use crate::{ParamError, QuadParams};
+use quad_model::dynamics::rk4_step;
+use quad_model::mixer::{self as rotors, Wrench};
+use quad_model::{NonFinite, ParamError, QuadParams, State};
 use serde::{Deserialize, Serialize};
 
 /// Largest internal step allowed and the default (SPEC §2: "no larger than 1 ms").
@@ -32,56 +32,21 @@ pub enum PlantError {
     BadSavedState(String),
 }
 
+impl From<NonFinite> for PlantError {
+    fn from(e: NonFinite) -> Self {
+        PlantError::Invalid {
+            what: e.what,
+            value: e.value,
+            why: "must be finite",
+        }
+    }
+}
+
 fn invalid(what: impl Into<String>, value: f64, why: &'static str) -> PlantError {
     PlantError::Invalid {
         what: what.into(),
         value,
         why,
-    }
-}
-
-/// Full plant state (SPEC §1): position `xi` (m, NEU), velocity `xi_dot` (m/s),
-/// `eta = [phi, theta, psi]` (rad), body rates `omega` (rad/s).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct State {
-    pub pos: [f64; 3],
-    pub vel: [f64; 3],
-    pub eta: [f64; 3],
-    pub omega: [f64; 3],
-}
-
-impl State {
-    /// `[pos, vel, eta, omega]`.
-    pub fn to_array(&self) -> [f64; 12] {
-        let mut a = [0.0; 12];
-        a[0..3].copy_from_slice(&self.pos);
-        a[3..6].copy_from_slice(&self.vel);
-        a[6..9].copy_from_slice(&self.eta);
-        a[9..12].copy_from_slice(&self.omega);
-        a
-    }
-
-    pub fn from_array(a: &[f64; 12]) -> State {
-        State {
-            pos: [a[0], a[1], a[2]],
-            vel: [a[3], a[4], a[5]],
-            eta: [a[6], a[7], a[8]],
-            omega: [a[9], a[10], a[11]],
-        }
-    }
-
-    /// Error naming the first non-finite component, `what` saying whose state it is.
-    pub fn check_finite(&self, what: &str) -> Result<(), PlantError> {
-        const NAMES: [&str; 4] = ["pos", "vel", "eta", "omega"];
-        let a = self.to_array();
-        match a.iter().position(|v| !v.is_finite()) {
-            None => Ok(()),
-            Some(i) => Err(invalid(
-                format!("{what} {}[{}]", NAMES[i / 3], i % 3),
-                a[i],
-                "must be finite",
-            )),
-        }
     }
 }
 
@@ -98,39 +63,67 @@ pub struct Applied {
     pub wind: [f64; 3],
 }
 
-/// Time derivative of the state (as a `State`) under the applied wrench `u` (not clamped here)
-/// and the air velocity `wind` (SPEC §2):
-/// `m xi_ddot = -m g e3 + T R e3 + F_drag(xi_dot - wind)`,
-/// `I omega_dot = tau - omega x I omega`, `eta_dot = W(eta)^-1 omega`.
-pub fn derivative(p: &QuadParams, s: &State, u: &Wrench, wind: [f64; 3]) -> State {
-    let re3 = r_e3(s.eta);
-    let v_air = std::array::from_fn(|i| s.vel[i] - wind[i]);
-    let drag = p.drag_force(v_air);
-    let mut acc: [f64; 3] = std::array::from_fn(|i| (u.thrust * re3[i] + drag[i]) / p.m);
-    acc[2] -= p.g;
-    let inertia = [p.ixx, p.iyy, p.izz];
-    let i_omega = std::array::from_fn(|i| inertia[i] * s.omega[i]);
-    let gyro = cross(s.omega, i_omega);
-    State {
-        pos: s.vel,
-        vel: acc,
-        eta: eta_dot_from_omega(s.eta, s.omega),
-        omega: std::array::from_fn(|i| (u.tau[i] - gyro[i]) / inertia[i]),
-    }
-}
-
-/// One classical RK4 step of length `dt` with the wrench and wind held constant.
-pub fn rk4_step(p: &QuadParams, s: &State, u: &Wrench, wind: [f64; 3], dt: f64) -> State {
-    let x0 = s.to_array();
-    let f = |x: &[f64; 12]| derivative(p, &State::from_array(x), u, wind).to_array();
-    let axpy = |a: f64, k: &[f64; 12]| -> [f64; 12] { std::array::from_fn(|i| x0[i] + a * k[i]) };
-    let k1 = f(&x0);
-    let k2 = f(&axpy(0.5 * dt, &k1));
-    let k3 = f(&axpy(0.5 * dt, &k2));
-    let k4 = f(&axpy(dt, &k3));
-    State::from_array(&std::array::from_fn(|i| {
-        x0[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    }))
+impl quad_model::Fields for Applied {
+    /// What the plant applied, as the plant FMU names its outputs.
+    const FIELDS: &'static [quad_model::Field<Applied>] = &[
+        quad_model::field!(
+            "w1",
+            "rad/s",
+            "",
+            "rotor 1 speed (body +x), after the clamp",
+            rotor_speeds[0]
+        ),
+        quad_model::field!(
+            "w2",
+            "rad/s",
+            "",
+            "rotor 2 speed (body +y), after the clamp",
+            rotor_speeds[1]
+        ),
+        quad_model::field!(
+            "w3",
+            "rad/s",
+            "",
+            "rotor 3 speed (body -x), after the clamp",
+            rotor_speeds[2]
+        ),
+        quad_model::field!(
+            "w4",
+            "rad/s",
+            "",
+            "rotor 4 speed (body -y), after the clamp",
+            rotor_speeds[3]
+        ),
+        quad_model::field!("wind_used", named ["x", "y", "z"], "m/s", "", "wind used at the step start", wind),
+        quad_model::field!(
+            "T_applied",
+            "N",
+            "",
+            "thrust applied after the rotor clamp",
+            thrust
+        ),
+        quad_model::field!(
+            "tau_phi_applied",
+            "N.m",
+            "",
+            "roll torque applied after the rotor clamp",
+            tau[0]
+        ),
+        quad_model::field!(
+            "tau_theta_applied",
+            "N.m",
+            "",
+            "pitch torque applied after the rotor clamp",
+            tau[1]
+        ),
+        quad_model::field!(
+            "tau_psi_applied",
+            "N.m",
+            "",
+            "yaw torque applied after the rotor clamp",
+            tau[2]
+        ),
+    ];
 }
 
 /// The truth plant: state, time and wind, advanced one communication step at a time.
@@ -339,11 +332,5 @@ mod tests {
             s = rk4_step(p.params(), &s, &u, [0.0; 3], h / 300.0);
         }
         assert_eq!(*p.state(), s);
-    }
-
-    #[test]
-    fn array_round_trip() {
-        let a: [f64; 12] = std::array::from_fn(|i| i as f64 * 1.5 - 3.0);
-        assert_eq!(State::from_array(&a).to_array(), a);
     }
 }

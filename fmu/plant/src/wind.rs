@@ -51,15 +51,57 @@ pub enum WindModel {
     },
 }
 
+/// Which wind profile, without its parameters: the plant FMU's `wind_model` enumeration, in
+/// this order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WindKind {
+    None,
+    Constant,
+    Gust,
+    Dryden,
+}
+
+impl WindKind {
+    pub const ALL: [WindKind; 4] = [Self::None, Self::Constant, Self::Gust, Self::Dryden];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Constant => "constant",
+            Self::Gust => "gust",
+            Self::Dryden => "dryden",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// One line on the profile (the FMU's enumeration item description).
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::None => "no wind",
+            Self::Constant => "constant wind wind_vmax along wind_dir",
+            Self::Gust => {
+                "1-cos gust: Vmax/2 (1 - cos(2 pi (t - t0)/d)) on [t0, t0 + d] along wind_dir (docs/design.md §3)"
+            }
+            Self::Dryden => {
+                "Dryden turbulence (MIL-F-8785C), seeded, sigma = wind_intensity (vertical: half)"
+            }
+        }
+    }
+}
+
 impl WindModel {
     /// SPEC §3 scenario-2 default: from the north-east (air moving toward `-(1, 1, 0)/sqrt 2`),
     /// `vmax = 25 km/h`, `t0 = 1 s`, `d = 8 s`, so the peak is at `t = 5 s`.
     pub fn paper_gust() -> Self {
+        use quad_model::paper::gust;
         WindModel::Gust {
-            direction: [-1.0, -1.0, 0.0],
-            vmax: 25.0 / 3.6,
-            t0: 1.0,
-            d: 8.0,
+            direction: gust::DIRECTION,
+            vmax: gust::VMAX_KMH / 3.6,
+            t0: gust::T0,
+            d: gust::DURATION,
         }
     }
 
@@ -113,7 +155,7 @@ impl WindModel {
                 d,
             } => {
                 check_vec("wind Gust direction", direction)?;
-                if crate::kinematics::norm(*direction) == 0.0 {
+                if quad_model::kinematics::norm(*direction) == 0.0 {
                     return Err(invalid("wind Gust direction norm", 0.0, "must be > 0"));
                 }
                 check_finite("wind Gust vmax", *vmax)?;
@@ -378,7 +420,7 @@ impl Wind {
                 t0,
                 d,
             } => {
-                let n = crate::kinematics::norm(*direction);
+                let n = quad_model::kinematics::norm(*direction);
                 Runtime::Gust {
                     unit: direction.map(|c| c / n),
                     vmax: *vmax,

@@ -1,9 +1,10 @@
 //! Plant-level claims (SPEC §2): hover, torque-free rigid body, clamp, determinism,
 //! save/load, and input validation.
 
-use quad_plant::kinematics::{mat_vec, rotation};
+use quad_model::kinematics::{mat_vec, rotation};
+use quad_model::{QuadParams, State, Wrench};
 use quad_plant::plant::DEFAULT_MAX_STEP;
-use quad_plant::{Plant, QuadParams, State, WindModel, Wrench};
+use quad_plant::{Plant, WindModel};
 
 fn hover(p: &QuadParams) -> Wrench {
     Wrench {
@@ -57,7 +58,7 @@ fn torque_free_spin_conserves_angular_momentum() {
             .sum::<f64>()
     };
     let l0 = momentum(&start);
-    let n0 = quad_plant::kinematics::norm(l0);
+    let n0 = quad_model::kinematics::norm(l0);
     let e0 = energy(&start);
     let (mut worst_l, mut worst_e, mut max_theta): (f64, f64, f64) = (0.0, 0.0, 0.0);
     for _ in 0..100 {
@@ -66,7 +67,7 @@ fn torque_free_spin_conserves_angular_momentum() {
         assert_eq!(a.tau, [0.0; 3]);
         let s = plant.state();
         let l = momentum(s);
-        let d = quad_plant::kinematics::norm(std::array::from_fn(|i| l[i] - l0[i]));
+        let d = quad_model::kinematics::norm(std::array::from_fn(|i| l[i] - l0[i]));
         worst_l = worst_l.max(d / n0);
         worst_e = worst_e.max((energy(s) - e0).abs() / e0);
         max_theta = max_theta.max(s.eta[1].abs());

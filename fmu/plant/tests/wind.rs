@@ -11,18 +11,18 @@ fn paper_gust_peaks_toward_south_west_at_5_s() {
     let c = -peak / 2f64.sqrt();
     assert!((v[0] - c).abs() < 1e-3 && (v[1] - c).abs() < 1e-3, "{v:?}");
     assert_eq!(v[2], 0.0);
-    assert!((quad_plant::kinematics::norm(v) - peak).abs() < 1e-3);
+    assert!((quad_model::kinematics::norm(v) - peak).abs() < 1e-3);
     // Maximum over the gust is at t0 + d/2.
     for i in 0..=800 {
         let t = 1.0 + i as f64 * 0.01;
-        assert!(quad_plant::kinematics::norm(w.velocity_at(t)) <= quad_plant::kinematics::norm(v));
+        assert!(quad_model::kinematics::norm(w.velocity_at(t)) <= quad_model::kinematics::norm(v));
     }
     for t in [-1.0, 0.0, 0.5, 0.999, 9.001, 9.5, 20.0] {
         assert_eq!(w.velocity_at(t), [0.0; 3], "t = {t}");
     }
     // Continuous at both ends.
-    assert!(quad_plant::kinematics::norm(w.velocity_at(1.0)) < 1e-12);
-    assert!(quad_plant::kinematics::norm(w.velocity_at(9.0)) < 1e-12);
+    assert!(quad_model::kinematics::norm(w.velocity_at(1.0)) < 1e-12);
+    assert!(quad_model::kinematics::norm(w.velocity_at(9.0)) < 1e-12);
 }
 
 #[test]

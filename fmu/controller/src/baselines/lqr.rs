@@ -55,8 +55,8 @@ use crate::reference::Reference;
 use crate::riccati::{solve_dare, zoh};
 use crate::tuning::Tuning;
 use nalgebra::{DMatrix, DVector};
-use quad_plant::kinematics::eta_dot_from_omega;
-use quad_plant::{QuadParams, State, Wrench};
+use quad_model::kinematics::eta_dot_from_omega;
+use quad_model::{QuadParams, State, Wrench};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -318,7 +318,7 @@ mod tests {
         let psi = 0.7;
         let (a, b) = hover_translation_model(&m, psi);
         let acc = |u: [f64; 3]| -> [f64; 3] {
-            let re3 = quad_plant::kinematics::r_e3([u[1], u[2], psi]);
+            let re3 = quad_model::kinematics::r_e3([u[1], u[2], psi]);
             let mut a: [f64; 3] = std::array::from_fn(|i| u[0] * re3[i] / m.m);
             a[2] -= m.g;
             a

@@ -102,7 +102,7 @@ pub use pid::{Pid, PidGains};
 use crate::controller::{ControllerError, Diagnostics, LayerStats};
 use crate::ctc::ctc_torque;
 use crate::tuning::Tuning;
-use quad_plant::{QuadParams, Wrench};
+use quad_model::{QuadParams, Wrench};
 
 /// The enforced output bounds (the tuning's attitude-layer input bounds and torque-layer hard
 /// input bounds), in SI units and radians.
@@ -412,7 +412,9 @@ pub(crate) mod test_support {
     use crate::controller::{Controller, Diagnostics};
     use crate::reference::{Reference, ReferenceConfig};
     use crate::tuning::Tuning;
-    use quad_plant::{Plant, QuadParams, State, WindModel, Wrench};
+    use quad_model::dynamics::rk4_step;
+    use quad_model::mixer::{mix, rotor_speeds};
+    use quad_model::{QuadParams, State, Wrench};
     use std::sync::Arc;
 
     /// The SPEC §4 reference without derivative limits (the unit tests do not depend on the
@@ -425,25 +427,70 @@ pub(crate) mod test_support {
         Arc::new(Reference::new(&cfg, model).expect("SPEC §4 reference"))
     }
 
-    /// A plant at rest at the reference start, displaced by `offset` (m).
+    /// What the unit tests fly: the nominal equations of motion of `quad-model` with the rotor
+    /// clamp, 1 ms RK4 substeps and a constant wind (m/s). The control library never sees the
+    /// truth plant (`quad-plant`); the closed-loop studies against it are in `quad-sim`.
+    pub struct TestPlant {
+        params: QuadParams,
+        state: State,
+        wind: [f64; 3],
+    }
+
+    impl TestPlant {
+        pub fn state(&self) -> &State {
+            &self.state
+        }
+
+        /// Advances by `h` with the command held (as the truth plant does without wind profile).
+        pub fn step(&mut self, cmd: &Wrench, h: f64) {
+            let u = mix(&self.params, rotor_speeds(&self.params, cmd));
+            let n = ((h / 1e-3 - 1e-9).ceil() as u64).max(1);
+            for _ in 0..n {
+                self.state = rk4_step(&self.params, &self.state, &u, self.wind, h / n as f64);
+            }
+            assert!(
+                self.state.check_finite("test plant").is_ok(),
+                "test plant diverged"
+            );
+        }
+
+        pub fn save_state(&self) -> [f64; 12] {
+            self.state.to_array()
+        }
+
+        pub fn load_state(&mut self, s: &[f64; 12]) {
+            self.state = State::from_array(s);
+        }
+    }
+
+    /// A plant at rest at the reference start, displaced by `offset` (m), in the constant
+    /// `wind` (m/s).
     pub fn plant(
         model: &QuadParams,
         reference: &Reference,
         offset: [f64; 3],
-        wind: WindModel,
-    ) -> Plant {
+        wind: [f64; 3],
+    ) -> TestPlant {
         let r0 = reference.sample(0.0);
-        let init = State {
-            pos: std::array::from_fn(|i| r0.pos[i] + offset[i]),
-            ..State::default()
-        };
-        Plant::new(*model, init, wind, 1e-3).expect("plant")
+        TestPlant {
+            params: *model,
+            state: State {
+                pos: std::array::from_fn(|i| r0.pos[i] + offset[i]),
+                ..State::default()
+            },
+            wind,
+        }
     }
+
+    /// A constant north-east wind (m/s), a disturbance for the state tests.
+    pub const WIND: [f64; 3] = [-2.0, -2.0, 0.0];
+    /// No wind.
+    pub const CALM: [f64; 3] = [0.0; 3];
 
     /// `n` closed-loop steps from step index `k0`, returning every command and diagnostic.
     pub fn run(
         ctrl: &mut dyn Controller,
-        plant: &mut Plant,
+        plant: &mut TestPlant,
         k0: usize,
         n: usize,
         dt: f64,
@@ -452,7 +499,7 @@ pub(crate) mod test_support {
             .map(|k| {
                 let y = *plant.state();
                 let out = ctrl.step(k as f64 * dt, &y);
-                plant.step(&out.0, [0.0; 3], dt).expect("plant step");
+                plant.step(&out.0, dt);
                 out
             })
             .collect()
@@ -541,7 +588,7 @@ pub(crate) mod test_support {
         let model = QuadParams::default();
         let r = reference(&tuning, &model);
         let mut c = make(&tuning, &model, r.clone());
-        let mut p = plant(&model, &r, [1.0, -1.0, -0.5], WindModel::None);
+        let mut p = plant(&model, &r, [1.0, -1.0, -0.5], CALM);
         let out = run(c.as_mut(), &mut p, 0, 600, tuning.dt);
         let at_bound = assert_within_bounds(&out, &tuning, &model);
         assert!(
@@ -562,7 +609,7 @@ pub(crate) mod test_support {
         let model = QuadParams::default();
         let r = reference(&tuning, &model);
         let mut c = make(&tuning, &model, r.clone());
-        let mut p = plant(&model, &r, [0.2, -0.1, 0.1], WindModel::paper_gust());
+        let mut p = plant(&model, &r, [0.2, -0.1, 0.1], WIND);
         run(c.as_mut(), &mut p, 0, 150, tuning.dt);
         let saved = c.save_state();
         let saved_plant = p.save_state();
@@ -578,8 +625,8 @@ pub(crate) mod test_support {
                 .collect::<Vec<_>>(),
             saved.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
-        let mut p2 = plant(&model, &r, [0.0; 3], WindModel::paper_gust());
-        p2.load_state(&saved_plant).expect("plant load");
+        let mut p2 = plant(&model, &r, [0.0; 3], WIND);
+        p2.load_state(&saved_plant);
         let b = run(c2.as_mut(), &mut p2, 150, 150, tuning.dt);
         for (k, (x, y)) in a.iter().zip(&b).enumerate() {
             assert_eq!(bits(x), bits(y), "step {}", 150 + k);
@@ -602,7 +649,7 @@ pub(crate) mod test_support {
         let previous = model.hover_thrust() + 0.2;
         let mut c = make(&tuning, &model, r.clone());
         c.set_previous_thrust(previous);
-        let mut p = plant(&model, &r, [0.0; 3], WindModel::None);
+        let mut p = plant(&model, &r, [0.0; 3], CALM);
         let out = run(c.as_mut(), &mut p, 0, 1, tuning.dt);
         let t0 = out[0].0.thrust;
         assert!(
@@ -611,7 +658,7 @@ pub(crate) mod test_support {
         );
         // Without it the start is the model's hover, 0.2 N away: a different first command.
         let mut d = make(&tuning, &model, r.clone());
-        let mut p2 = plant(&model, &r, [0.0; 3], WindModel::None);
+        let mut p2 = plant(&model, &r, [0.0; 3], CALM);
         let out2 = run(d.as_mut(), &mut p2, 0, 1, tuning.dt);
         assert!(
             (out2[0].0.thrust - model.hover_thrust()).abs()
@@ -626,14 +673,14 @@ pub(crate) mod test_support {
         let r = reference(&tuning, &model);
         let mut c = make(&tuning, &model, r.clone());
         let fresh_state = c.save_state();
-        let mut p = plant(&model, &r, [0.3, 0.3, -0.2], WindModel::None);
+        let mut p = plant(&model, &r, [0.3, 0.3, -0.2], CALM);
         run(c.as_mut(), &mut p, 0, 100, tuning.dt);
         assert_ne!(c.save_state(), fresh_state);
         c.reset();
         assert_eq!(c.save_state(), fresh_state);
         let mut fresh = make(&tuning, &model, r.clone());
-        let mut p1 = plant(&model, &r, [0.1, 0.0, 0.0], WindModel::None);
-        let mut p2 = plant(&model, &r, [0.1, 0.0, 0.0], WindModel::None);
+        let mut p1 = plant(&model, &r, [0.1, 0.0, 0.0], CALM);
+        let mut p2 = plant(&model, &r, [0.1, 0.0, 0.0], CALM);
         let a = run(c.as_mut(), &mut p1, 0, 50, tuning.dt);
         let b = run(fresh.as_mut(), &mut p2, 0, 50, tuning.dt);
         for (x, y) in a.iter().zip(&b) {
@@ -648,7 +695,7 @@ pub(crate) mod test_support {
         let model = QuadParams::default();
         let r = reference(&tuning, &model);
         let mut c = make(&tuning, &model, r.clone());
-        let mut p = plant(&model, &r, [0.2, 0.0, 0.0], WindModel::None);
+        let mut p = plant(&model, &r, [0.2, 0.0, 0.0], CALM);
         let mut out = run(c.as_mut(), &mut p, 0, 20, tuning.dt);
         let bad = State {
             pos: [f64::NAN, 0.0, 5.0],

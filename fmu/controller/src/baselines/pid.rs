@@ -30,8 +30,8 @@ use super::{
 use crate::controller::{Controller, ControllerError, ControllerKind, Diagnostics};
 use crate::reference::{Reference, flat_thrust_angles};
 use crate::tuning::Tuning;
-use quad_plant::kinematics::{eta_dot_from_omega, r_e3};
-use quad_plant::{QuadParams, State, Wrench};
+use quad_model::kinematics::{eta_dot_from_omega, r_e3};
+use quad_model::{QuadParams, State, Wrench};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -410,11 +410,11 @@ mod tests {
         let m = QuadParams::default();
         let r = ts::reference(&t, &m);
         let mut c = Pid::new(&t, &m, r.clone()).expect("PID");
-        let mut p = ts::plant(&m, &r, [1.0, -1.0, -0.5], quad_plant::WindModel::None);
+        let mut p = ts::plant(&m, &r, [1.0, -1.0, -0.5], ts::CALM);
         for k in 0..600 {
             let y = *p.state();
             let (w, _) = c.step(k as f64 * t.dt, &y);
-            p.step(&w, [0.0; 3], t.dt).expect("plant");
+            p.step(&w, t.dt);
             for i in 0..3 {
                 let action = (c.gains.pos_ki[i] * c.integ[i]).abs();
                 assert!(

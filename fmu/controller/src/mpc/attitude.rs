@@ -26,8 +26,8 @@ use super::qp::{Qp, dense_upper, upper_index};
 use crate::controller::{ControllerError, LayerStats, SolveStatus};
 use crate::reference::{RefSample, flat_thrust_angles};
 use crate::tuning::AttitudeTuning;
-use quad_plant::QuadParams;
-use quad_plant::kinematics::r_e3;
+use quad_model::QuadParams;
+use quad_model::kinematics::r_e3;
 
 /// Per-axis ZOH coefficients of one step: `p+ = p + a01 v + b0 w`, `v+ = a11 v + b1 w`.
 #[derive(Clone, Copy, Debug, Default)]

@@ -11,8 +11,8 @@
 //! `z^2 - (2 - l1 - l2 dt) z + (1 - l1)`, so poles `z1, z2` give `l1 = 1 - z1 z2`,
 //! `l2 = (1 - z1)(1 - z2)/dt`. Both poles are placed at `exp(-omega dt)`.
 
-use quad_plant::QuadParams;
-use quad_plant::kinematics::r_e3;
+use quad_model::QuadParams;
+use quad_model::kinematics::r_e3;
 
 /// Observer bandwidth (rad/s): both poles at `exp(-omega dt)`. Measured on scenario 2's 8 s 1-cos
 /// gust with the default tuning (mpc_dob IAE; scenario 1 stays at 0.0020 for every value):

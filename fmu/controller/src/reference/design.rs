@@ -23,7 +23,7 @@ use super::{DerivativeLimits, ReferenceConfig, ReferenceError, flat_jets};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::{DMatrix, DVector};
-use quad_plant::QuadParams;
+use quad_model::QuadParams;
 
 /// Largest step of the grid on which limits are imposed (s). Each knot span is cut into equal
 /// pieces no longer than this, and both ends of every span are included, so the

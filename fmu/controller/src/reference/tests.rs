@@ -1,5 +1,5 @@
 use super::*;
-use quad_plant::kinematics::r_e3;
+use quad_model::kinematics::r_e3;
 
 fn model() -> QuadParams {
     QuadParams::default()

@@ -1,0 +1,130 @@
+//! What the user sets on the controller FMU: its parameters and inputs as plain data
+//! (`Settings`), their defaults, and the tuning, reference and controller they select.
+
+use quad_controller::{ControllerKind, ReferenceConfig, Tuning, TuningKind};
+use quad_model::{Fields, QuadParams, State};
+use serde::{Deserialize, Serialize};
+
+/// Room for waypoints in the parameter table (`wp1_*` .. `wp10_*`).
+pub(crate) const MAX_WAYPOINTS: usize = 10;
+/// The columns of a waypoint parameter: `wpN_x`, `wpN_y`, `wpN_z` (m) and `wpN_t` (s).
+pub(crate) const WAYPOINT_COLUMNS: [(&str, &str, &str); 4] = [
+    ("x", "m", "north"),
+    ("y", "m", "east"),
+    ("z", "m", "up"),
+    ("t", "s", "time"),
+];
+
+/// The integer parameters of the tuning: name, description, where they live in `Tuning`.
+pub(crate) type TuningCount = (
+    &'static str,
+    &'static str,
+    fn(&Tuning) -> usize,
+    fn(&mut Tuning, usize),
+);
+pub(crate) const TUNING_COUNTS: [TuningCount; 3] = [
+    (
+        "att_Np",
+        "Attitude layer horizon (Table 2)",
+        |t| t.attitude.np,
+        |t, n| t.attitude.np = n,
+    ),
+    (
+        "tq_Np",
+        "Torque layer horizon (Table 2)",
+        |t| t.torque.np,
+        |t, n| t.torque.np = n,
+    ),
+    (
+        "n_ctrl",
+        "B-spline control points per axis of the reference",
+        |t| t.n_ctrl,
+        |t, n| t.n_ctrl = n,
+    ),
+];
+
+/// Everything the user sets: parameters and inputs. Plain data, so a snapshot is simple and a
+/// restore can tell whether the built controller still matches.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Settings {
+    pub(crate) controller: ControllerKind,
+    pub(crate) tuning: TuningKind,
+    /// Explicitly set Real tunables, one slot per element of `Tuning::FIELDS`, in order.
+    pub(crate) overrides: Vec<Option<f64>>,
+    /// Explicitly set integer tunables, in `TUNING_COUNTS` order.
+    pub(crate) counts: [Option<i32>; 3],
+    pub(crate) model: QuadParams,
+    pub(crate) n_waypoints: i32,
+    /// `[x, y, z, t]` per waypoint.
+    pub(crate) waypoints: [[f64; 4]; MAX_WAYPOINTS],
+    pub(crate) spline_degree: i32,
+    pub(crate) psi_ref: f64,
+    /// Thrust applied before the start (N): the hover that holds the vehicle at rest.
+    pub(crate) t_prev0: f64,
+    pub(crate) input: State,
+}
+
+/// The number of Real tunables: the elements of every field of `Tuning::FIELDS`.
+pub(crate) fn tunable_count() -> usize {
+    Tuning::FIELDS.iter().map(|f| f.len()).sum()
+}
+
+impl Settings {
+    /// The tuning's defaults with the explicit overrides applied.
+    pub(crate) fn effective_tuning(&self) -> Tuning {
+        let mut t = Tuning::of_kind(self.tuning);
+        let slots = Tuning::FIELDS
+            .iter()
+            .flat_map(|f| (0..f.len()).map(move |i| (f, i)));
+        for ((f, i), v) in slots.zip(&self.overrides) {
+            if let Some(v) = v {
+                (f.set)(&mut t, i, *v);
+            }
+        }
+        for ((_, _, _, set), n) in TUNING_COUNTS.iter().zip(self.counts) {
+            if let Some(n) = n {
+                set(&mut t, n.max(0) as usize);
+            }
+        }
+        t
+    }
+
+    pub(crate) fn reference_config(&self) -> Result<ReferenceConfig, String> {
+        let n = self.n_waypoints;
+        if !(2..=MAX_WAYPOINTS as i32).contains(&n) {
+            return Err(format!("n_waypoints = {n} must be in 2..={MAX_WAYPOINTS}"));
+        }
+        let used = &self.waypoints[..n as usize];
+        Ok(ReferenceConfig {
+            waypoints: used.iter().map(|w| [w[0], w[1], w[2]]).collect(),
+            times: used.iter().map(|w| w[3]).collect(),
+            degree: self.spline_degree.max(0) as usize,
+            psi: self.psi_ref,
+            ..ReferenceConfig::default()
+        })
+    }
+}
+
+pub(crate) fn default_settings() -> Settings {
+    let r = ReferenceConfig::default();
+    let mut waypoints = [[0.0; 4]; MAX_WAYPOINTS];
+    for (i, (w, t)) in r.waypoints.iter().zip(&r.times).enumerate() {
+        waypoints[i] = [w[0], w[1], w[2], *t];
+    }
+    Settings {
+        controller: ControllerKind::Mpc,
+        tuning: TuningKind::Default,
+        overrides: vec![None; tunable_count()],
+        counts: [None; 3],
+        model: QuadParams::default(),
+        n_waypoints: r.waypoints.len() as i32,
+        waypoints,
+        spline_degree: r.degree as i32,
+        psi_ref: r.psi,
+        t_prev0: QuadParams::default().hover_thrust(),
+        input: State {
+            pos: r.waypoints[0],
+            ..State::default()
+        },
+    }
+}

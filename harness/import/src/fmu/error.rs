@@ -1,0 +1,128 @@
+//! Errors of the FMU loader and of calls into an FMU. Each names the FMU (its file while loading,
+//! its model name once loaded) and the thing at fault.
+
+use std::path::PathBuf;
+
+use model_description::VarType;
+
+use fmi2_sys::Status;
+
+#[derive(Debug, thiserror::Error)]
+pub enum FmuError {
+    #[error("{fmu}: {what}: {source}")]
+    Io {
+        fmu: String,
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{fmu}: not a valid FMU (zip) archive: {source}")]
+    Zip {
+        fmu: String,
+        #[source]
+        source: zip::result::ZipError,
+    },
+    /// A zip entry that would escape the extraction folder (zip-slip) or is not portable.
+    #[error("{fmu}: refusing zip entry '{entry}': {why}")]
+    UnsafeEntry {
+        fmu: String,
+        entry: String,
+        why: &'static str,
+    },
+    #[error("{fmu}: no {file} in the archive")]
+    MissingFile { fmu: String, file: String },
+    #[error("{fmu}: modelDescription.xml: {source}")]
+    ModelDescription {
+        fmu: String,
+        #[source]
+        source: model_description::Error,
+    },
+    /// The description is readable but unusable for this importer.
+    #[error("{fmu}: modelDescription.xml: {why}")]
+    Unsupported { fmu: String, why: String },
+    #[error("{fmu}: no binary for this platform (linux64): {}", expected.display())]
+    NoBinary { fmu: String, expected: PathBuf },
+    #[error("{fmu}: cannot load {}: {source}", binary.display())]
+    Load {
+        fmu: String,
+        binary: PathBuf,
+        #[source]
+        source: libloading::Error,
+    },
+    #[error("{fmu}: missing symbol {symbol}")]
+    MissingSymbol { fmu: String, symbol: &'static str },
+    /// `fmi2GetVersion` or `fmi2GetTypesPlatform` returned something else than expected.
+    #[error("{fmu}: {call} returned {found:?}, expected {expected:?}")]
+    Platform {
+        fmu: String,
+        call: &'static str,
+        found: String,
+        expected: &'static str,
+    },
+    /// `fmi2Instantiate` returned NULL; `reason` is what the FMU logged during the call.
+    #[error(
+        "{fmu}: fmi2Instantiate returned NULL for instance '{instance}': {}",
+        reason.as_deref().unwrap_or("(the FMU logged no reason)")
+    )]
+    Instantiate {
+        fmu: String,
+        instance: String,
+        reason: Option<String>,
+    },
+    /// An fmi2 call returned fmi2Error or fmi2Fatal (or fmi2Discard/fmi2Pending where those are
+    /// not legal outcomes). `last_log` is the last message the FMU logged during the call.
+    #[error(
+        "{fmu}: {call} failed{} with {status}: {}",
+        time.map(|t| format!(" at t = {t} s")).unwrap_or_default(),
+        last_log.as_deref().unwrap_or("(the FMU logged no message)")
+    )]
+    Call {
+        fmu: String,
+        instance: String,
+        call: &'static str,
+        time: Option<f64>,
+        status: Status,
+        last_log: Option<String>,
+    },
+    #[error("{fmu}: {call} returned {code}, which is not an fmi2Status (instance '{instance}')")]
+    InvalidStatus {
+        fmu: String,
+        instance: String,
+        call: &'static str,
+        code: i32,
+    },
+    /// A call refused without reaching the FMU (after fmi2Fatal no function may be called).
+    #[error("{fmu}: {call} not called on instance '{instance}': {why}")]
+    Refused {
+        fmu: String,
+        instance: String,
+        call: &'static str,
+        why: String,
+    },
+    #[error("{fmu}: no variable named '{name}'")]
+    UnknownVariable { fmu: String, name: String },
+    #[error("{fmu}: variable '{name}' is {actual:?}, not {expected:?}")]
+    WrongType {
+        fmu: String,
+        name: String,
+        expected: VarType,
+        actual: VarType,
+    },
+    /// Mismatched slice lengths or a string with an interior NUL, found before calling the FMU.
+    #[error("{fmu}: {call}: {why}")]
+    Argument {
+        fmu: String,
+        call: &'static str,
+        why: String,
+    },
+}
+
+impl FmuError {
+    /// The status of a failed call, if this is one.
+    pub fn status(&self) -> Option<Status> {
+        match self {
+            FmuError::Call { status, .. } => Some(*status),
+            _ => None,
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! Printed bench of the control step (issue item 11): the full two-layer step and each layer,
+//! median and p99 over the closed-loop scenarios, plus heap allocations per step.
+//!
+//! `cargo bench -p quad-controller --bench controller_step` (add `-- --quick` for one pass).
+//! `min` is the fastest step: on a shared machine it is the best estimate of the uncontended cost.
+//! Timings come from closed-loop runs, so each step solves a realistic QP (an open-loop
+//! repetition of one state would time a single warm case). Target: p50 <= 300 us for a full
+//! `mpc` step on the 2-core development machine (paper: 61 ms in MATLAB/YALMIP).
+
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
+use quad_model::{QuadParams, State};
+use quad_plant::Plant;
+use quad_sim::Scenario;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[global_allocator]
+static GLOBAL: alloc_count::Counting = alloc_count::Counting;
+
+fn pct(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let rank = ((p / 100.0) * v.len() as f64).ceil() as usize;
+    v[rank.clamp(1, v.len()) - 1]
+}
+
+fn main() -> Result<(), String> {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let passes = if quick { 1 } else { 3 };
+    let model = QuadParams::default();
+    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+        let reference = Arc::new(
+            reference_for(&tuning, &model, ReferenceConfig::default())
+                .or_else(|_| {
+                    quad_controller::Reference::new(
+                        &ReferenceConfig {
+                            n_ctrl: tuning.n_ctrl,
+                            ..ReferenceConfig::default()
+                        },
+                        &model,
+                    )
+                    .map_err(Into::into)
+                })
+                .map_err(|e: quad_controller::ControllerError| e.to_string())?,
+        );
+        for kind in ControllerKind::ALL {
+            let (mut full, mut att, mut tq) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut allocs, mut steps) = (0u64, 0u64);
+            for _ in 0..passes {
+                for sc in Scenario::ALL {
+                    let mut ctrl = build_controller(kind, &tuning, &model, reference.clone())
+                        .map_err(|e| e.to_string())?;
+                    let r0 = reference.sample(0.0);
+                    let init = State {
+                        pos: r0.pos,
+                        ..State::default()
+                    };
+                    let mut plant =
+                        Plant::new(model, init, sc.wind(), 1e-3).map_err(|e| e.to_string())?;
+                    for k in 0..1000 {
+                        let y = *plant.state();
+                        let ((cmd, d, el), n) = alloc_count::counted(|| {
+                            let t0 = Instant::now();
+                            let (cmd, d) = ctrl.step(k as f64 * tuning.dt, &y);
+                            (cmd, d, t0.elapsed().as_secs_f64())
+                        });
+                        // The first step may fill lazily sized buffers; count from the second.
+                        if k > 0 {
+                            allocs += n.allocs;
+                            steps += 1;
+                        }
+                        full.push(el * 1e6);
+                        att.push(d.attitude.solve_time * 1e6);
+                        tq.push(d.torque.solve_time * 1e6);
+                        if plant.step(&cmd, [0.0; 3], tuning.dt).is_err() {
+                            break;
+                        }
+                    }
+                }
+            }
+            println!(
+                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} | allocations/step {:.2}",
+                tuning.kind.name(),
+                kind.name(),
+                pct(&mut full, 50.0),
+                pct(&mut full, 99.0),
+                pct(&mut full, 0.0),
+                pct(&mut att, 50.0),
+                pct(&mut att, 99.0),
+                pct(&mut att, 0.0),
+                pct(&mut tq, 50.0),
+                pct(&mut tq, 99.0),
+                pct(&mut tq, 0.0),
+                allocs as f64 / steps.max(1) as f64
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,293 @@
+//! In-process closed-loop study (SPEC §7): the truth plant of `quad-plant` and a controller of
+//! `quad-controller`, with no FMI in between. The harness runs the same scenarios through the FMUs.
+//!
+//! Protocol: 10 s at `dt = 0.01 s`, start at rest at the first waypoint (zero velocity, angles
+//! and rates), the controller's previous inputs at hover. At `t_k = k dt`, `k = 0..1000`: read
+//! the plant state, `controller.step(t_k, state)`, record the sample, then advance the plant over
+//! `[t_k, t_k + dt]` with the command held and no external wind input. The controller's nominal
+//! model has the same parameters as the plant (SPEC §5: it knows the drag law, not the wind).
+//!
+//! A run that diverges (plant error, non-finite state or command, position error above
+//! `DIVERGED_ERR`) stops there and is marked `diverged`; its samples end at the last step the
+//! controller acted on a finite state. Its IAE is the recorded integral plus the last recorded
+//! error held to the end of the scenario, so a diverged run cannot look better than it was by
+//! stopping early; RMSE and max error are over the recorded samples.
+
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::controller::{
+    Controller, ControllerError, ControllerKind, Diagnostics, SolveStatus,
+};
+use quad_controller::reference::{Reference, ReferenceConfig, enforced_bounds};
+use quad_controller::tuning::Tuning;
+use quad_model::{QuadParams, State, Wrench};
+use quad_plant::{Plant, WindModel};
+use std::sync::Arc;
+use std::time::Instant;
+use study_metrics::{Bounds, Metrics, Sample};
+
+/// Scenario length (s) and sample count.
+pub const DURATION: f64 = quad_model::paper::study::DURATION;
+/// Position error (m) beyond which a run counts as diverged.
+pub const DIVERGED_ERR: f64 = quad_model::paper::study::DIVERGED_ERROR;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scenario {
+    /// Drag, no wind.
+    One,
+    /// Drag and the north-east 1-cos gust (SPEC §3).
+    Two,
+}
+
+impl Scenario {
+    pub const ALL: [Scenario; 2] = [Scenario::One, Scenario::Two];
+
+    pub fn number(self) -> u32 {
+        match self {
+            Self::One => 1,
+            Self::Two => 2,
+        }
+    }
+
+    pub fn from_number(n: u32) -> Option<Self> {
+        match n {
+            1 => Some(Self::One),
+            2 => Some(Self::Two),
+            _ => None,
+        }
+    }
+
+    pub fn wind(self) -> WindModel {
+        match self {
+            Self::One => WindModel::None,
+            Self::Two => WindModel::paper_gust(),
+        }
+    }
+}
+
+/// The bounds a tuning enforces (violations are counted against these) ...
+pub fn bounds_of(tuning: &Tuning) -> Bounds {
+    enforced_bounds(tuning)
+}
+
+/// ... and the printed Table 1 (counted separately, SPEC §6b).
+pub fn paper_bounds() -> Bounds {
+    enforced_bounds(&Tuning::paper())
+}
+
+/// Everything recorded at one sample, for the CSV time series.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Row {
+    pub t: f64,
+    pub pos: [f64; 3],
+    pub pos_ref: [f64; 3],
+    pub vel: [f64; 3],
+    pub eta: [f64; 3],
+    pub eta_ref: [f64; 3],
+    pub command: Wrench,
+    pub diag: Diagnostics,
+    /// Air velocity the plant applied over the step (m/s).
+    pub wind: [f64; 3],
+}
+
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub scenario: Scenario,
+    pub kind: ControllerKind,
+    pub tuning: Tuning,
+    pub samples: Vec<Sample>,
+    pub metrics: Metrics,
+    pub rows: Vec<Row>,
+    /// `Some((t, why))` when the run stopped early.
+    pub diverged: Option<(f64, String)>,
+}
+
+/// Runs `scenario` with a controller of `kind`, `tuning`, the bound-aware reference of the
+/// tuning (`build::reference_for`) and the SPEC §2 parameters for both plant and model.
+pub fn run(
+    scenario: Scenario,
+    kind: ControllerKind,
+    tuning: &Tuning,
+) -> Result<RunResult, ControllerError> {
+    let model = QuadParams::default();
+    let reference = Arc::new(reference_for(tuning, &model, ReferenceConfig::default())?);
+    let mut ctrl = build_controller(kind, tuning, &model, reference.clone())?;
+    run_with(scenario, ctrl.as_mut(), tuning, &model, &reference)
+}
+
+/// As `run`, with a controller and reference built by the caller (variant studies). `model`
+/// is the plant's parameters; the controller may have been built with other ones (its thrust
+/// before the first step is set to this plant's hover, `Controller::set_previous_thrust`).
+pub fn run_with(
+    scenario: Scenario,
+    ctrl: &mut dyn Controller,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: &Reference,
+) -> Result<RunResult, ControllerError> {
+    run_with_previous_thrust(
+        scenario,
+        ctrl,
+        tuning,
+        model,
+        reference,
+        model.hover_thrust(),
+    )
+}
+
+/// As `run_with`, with the controller's thrust before the first step given (the mass-mismatch
+/// study runs the old start, the model's own `m g`, with it). The violation count still takes
+/// the plant's hover as `T_{-1}`.
+pub fn run_with_previous_thrust(
+    scenario: Scenario,
+    ctrl: &mut dyn Controller,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: &Reference,
+    previous_thrust: f64,
+) -> Result<RunResult, ControllerError> {
+    let dt = tuning.dt;
+    let n_steps = (DURATION / dt).round() as usize;
+    let r0 = reference.sample(0.0);
+    let initial = State {
+        pos: r0.pos,
+        vel: [0.0; 3],
+        eta: [0.0; 3],
+        omega: [0.0; 3],
+    };
+    let mut plant = Plant::new(
+        *model,
+        initial,
+        scenario.wind(),
+        quad_plant::plant::DEFAULT_MAX_STEP,
+    )
+    .map_err(|e| ControllerError::Config(format!("plant: {e}")))?;
+    // SPEC §7: at rest, previous inputs at hover. The vehicle was held by the plant's hover
+    // thrust (the T_{-1} of the violation count); a controller whose model mass differs would
+    // otherwise start from its own m g, 0.235 N off at -4.8 %, which the printed thrust rate
+    // bound cannot recover (README, mass mismatch). With model == plant this changes nothing.
+    ctrl.set_previous_thrust(previous_thrust);
+    let mut samples = Vec::with_capacity(n_steps);
+    let mut rows = Vec::with_capacity(n_steps);
+    let mut diverged = None;
+    for k in 0..n_steps {
+        let t = k as f64 * dt;
+        let y = *plant.state();
+        let r = reference.sample(t);
+        let err = (0..3)
+            .map(|i| (y.pos[i] - r.pos[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if !y.to_array().iter().all(|v| v.is_finite()) || err.is_nan() || err > DIVERGED_ERR {
+            diverged = Some((t, format!("state non-finite or position error {err:.3e} m")));
+            break;
+        }
+        let t0 = Instant::now();
+        let (cmd, diag) = ctrl.step(t, &y);
+        let step_time = t0.elapsed().as_secs_f64();
+        if !(cmd.thrust.is_finite() && cmd.tau.iter().all(|v| v.is_finite())) {
+            diverged = Some((t, "non-finite command".into()));
+            break;
+        }
+        samples.push(Sample {
+            t,
+            pos: y.pos,
+            pos_ref: r.pos,
+            eta: y.eta,
+            thrust: cmd.thrust,
+            tau: cmd.tau,
+            phi_star: diag.phi_star,
+            theta_star: diag.theta_star,
+            tau_prime: Some(diag.tau_prime),
+            step_time,
+            solver_failed: diag.attitude.status == SolveStatus::Failed
+                || diag.torque.status == SolveStatus::Failed,
+        });
+        let mut row = Row {
+            t,
+            pos: y.pos,
+            pos_ref: r.pos,
+            vel: y.vel,
+            eta: y.eta,
+            eta_ref: r.eta,
+            command: cmd,
+            diag,
+            wind: [0.0; 3],
+        };
+        match plant.step(&cmd, [0.0; 3], dt) {
+            Ok(applied) => {
+                row.wind = applied.wind;
+                rows.push(row);
+            }
+            Err(e) => {
+                rows.push(row);
+                diverged = Some((t, format!("plant: {e}")));
+                break;
+            }
+        }
+    }
+    let hover = model.hover_thrust();
+    let mut metrics =
+        study_metrics::compute(&samples, dt, hover, &bounds_of(tuning), &paper_bounds());
+    if diverged.is_some() {
+        let last_err = samples
+            .last()
+            .map(|s| {
+                (0..3)
+                    .map(|i| (s.pos[i] - s.pos_ref[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .unwrap_or(0.0);
+        metrics.iae += (n_steps - samples.len()) as f64 * dt * last_err;
+    }
+    Ok(RunResult {
+        scenario,
+        kind: ctrl.kind(),
+        tuning: *tuning,
+        samples,
+        metrics,
+        rows,
+        diverged,
+    })
+}
+
+/// Header and lines of the CSV time series of a run (one line per sample).
+pub fn csv_header() -> &'static str {
+    "scenario,controller,tuning,t,x,y,z,x_ref,y_ref,z_ref,vx,vy,vz,phi,theta,psi,phi_ref,theta_ref,psi_ref,\
+     phi_star,theta_star,T,tau_phi,tau_theta,tau_psi,taup_phi,taup_theta,taup_psi,\
+     d_hat_x,d_hat_y,d_hat_z,wind_x,wind_y,wind_z,att_solve_us,att_iter,att_status,tq_solve_us,tq_iter,tq_status,step_us"
+}
+
+pub fn csv_lines(r: &RunResult) -> impl Iterator<Item = String> + '_ {
+    r.rows.iter().map(move |w| {
+        let d = &w.diag;
+        let mut f: Vec<String> = vec![
+            r.scenario.number().to_string(),
+            r.kind.name().to_string(),
+            r.tuning.kind.name().to_string(),
+        ];
+        let nums = [w.t]
+            .iter()
+            .chain(&w.pos)
+            .chain(&w.pos_ref)
+            .chain(&w.vel)
+            .chain(&w.eta)
+            .chain(&w.eta_ref)
+            .chain(&[d.phi_star, d.theta_star, w.command.thrust])
+            .chain(&w.command.tau)
+            .chain(&d.tau_prime)
+            .chain(&d.d_hat)
+            .chain(&w.wind)
+            .copied()
+            .collect::<Vec<f64>>();
+        f.extend(nums.iter().map(|v| format!("{v:.9e}")));
+        f.push(format!("{:.3}", d.attitude.solve_time * 1e6));
+        f.push(d.attitude.iterations.to_string());
+        f.push(d.attitude.status.code().to_string());
+        f.push(format!("{:.3}", d.torque.solve_time * 1e6));
+        f.push(d.torque.iterations.to_string());
+        f.push(d.torque.status.code().to_string());
+        f.push(format!("{:.3}", d.step_time * 1e6));
+        f.join(",")
+    })
+}

@@ -1,0 +1,113 @@
+//! Issue item 6: no heap allocation per control step after initialisation.
+//!
+//! A counting global allocator watches 200 closed-loop steps of every controller. Our code
+//! allocates nothing per step. Clarabel 0.11's `solve()` allocates exactly once per call, inside
+//! the solver: every solve resets its internal timer tree (`info.reset` clears the "solve"
+//! timer's children, dropping the "IP iteration" timer's hash map, which the first timed section
+//! of the iteration loop then allocates again). The timers are not optional in 0.11 and their
+//! fields are private, so this cannot be avoided without patching Clarabel. The test therefore
+//! proves two exact facts: a bare Clarabel solve allocates once, and a two-layer step allocates
+//! exactly once per QP it solves (1 attitude + 3 torque axes = 4), that is nothing of its own.
+
+use alloc_count::Counting;
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
+use quad_model::{QuadParams, State};
+use quad_plant::Plant;
+use quad_sim::Scenario;
+use std::sync::Arc;
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs `f` with counting on; returns (allocations, deallocations).
+fn counted<R>(f: impl FnOnce() -> R) -> (R, u64, u64) {
+    let (r, n) = alloc_count::counted(f);
+    (r, n.allocs, n.frees)
+}
+
+/// A bare Clarabel QP, built once and re-solved: one allocation (and one free) per `solve()`.
+#[test]
+fn clarabel_solve_allocates_once_per_call() {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT};
+    let p = CscMatrix::new(2, 2, vec![0, 1, 3], vec![0, 0, 1], vec![2.0, 0.5, 1.0]);
+    let a = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0]);
+    let settings = DefaultSettings {
+        verbose: false,
+        presolve_enable: false,
+        ..DefaultSettings::default()
+    };
+    let mut s = DefaultSolver::new(
+        &p,
+        &[1.0, -1.0],
+        &a,
+        &[0.3, 0.3],
+        &[NonnegativeConeT(2)],
+        settings,
+    )
+    .unwrap();
+    s.solve();
+    for _ in 0..50 {
+        let ((), allocs, frees) = counted(|| s.solve());
+        assert_eq!(
+            (allocs, frees),
+            (1, 1),
+            "Clarabel solve: allocations, frees"
+        );
+    }
+}
+
+fn per_step_allocations(kind: ControllerKind, steps: usize) -> Vec<(u64, u64)> {
+    let model = QuadParams::default();
+    let tuning = Tuning::default_tuning();
+    let reference =
+        Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference"));
+    let mut c = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
+    let init = State {
+        pos: reference.sample(0.0).pos,
+        ..State::default()
+    };
+    let mut plant = Plant::new(model, init, Scenario::Two.wind(), 1e-3).unwrap();
+    let mut out = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let y = *plant.state();
+        let ((cmd, _), allocs, frees) = counted(|| c.step(k as f64 * tuning.dt, &y));
+        out.push((allocs, frees));
+        plant.step(&cmd, [0.0; 3], tuning.dt).unwrap();
+    }
+    out
+}
+
+/// QP solves per step of the two-layer controller: attitude + three torque axes.
+const SOLVES_PER_STEP: u64 = 4;
+
+#[test]
+fn mpc_step_allocates_only_inside_clarabel() {
+    for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+        let counts = per_step_allocations(kind, 200);
+        for (k, &(a, f)) in counts.iter().enumerate() {
+            assert_eq!(
+                (a, f),
+                (SOLVES_PER_STEP, SOLVES_PER_STEP),
+                "{} step {k}: allocations, frees (Clarabel's own: {SOLVES_PER_STEP})",
+                kind.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn baseline_steps_do_not_allocate() {
+    for kind in [ControllerKind::Pid, ControllerKind::Lqr] {
+        let counts = per_step_allocations(kind, 200);
+        for (k, &(a, f)) in counts.iter().enumerate() {
+            assert_eq!(
+                (a, f),
+                (0, 0),
+                "{} step {k}: allocations, frees",
+                kind.name()
+            );
+        }
+    }
+}
