@@ -41,7 +41,7 @@ PLANT_FMU = "Quadcopter.fmu"
 SCENARIOS = (1, 2)
 CONTROLLERS = ("mpc", "mpc_dob", "pid", "lqr")
 TUNINGS = ("default", "paper")
-#: Plant `wind_model` of each scenario (SPEC §7); the gust parameters' defaults are SPEC §3's.
+#: Plant `wind_model` of each scenario (docs/design.md §7); the gust parameters' defaults are docs/design.md §3's.
 SCENARIO_WIND = {1: "none", 2: "gust"}
 #: Fallback enumeration codes (docs/fmu-interface.md), used only if the FMU declares no items.
 ENUM_CODES = {
@@ -260,7 +260,7 @@ def run(scenario: int, controller: str, params: Optional[Mapping] = None, tuning
             raise CosimError(f"stop time {stop_time} s is not a whole number of sample periods ({h} s)")
         bounds = Bounds(**{k: float(ctrl.get_value(p)) for k, p in BOUND_PARAMETERS.items()})
         model = {n: float(ctrl.get_value(n)) for n in MODEL_PARAMETERS if ctrl.has(n)}
-        # The thrust before the first sample (SPEC §7: hover), T_{-1} of the first rate check.
+        # The thrust before the first sample (docs/design.md §7: hover), T_{-1} of the first rate check.
         hover = float(ctrl.get_value("T_prev0"))
         waypoints = _waypoints(ctrl)
 

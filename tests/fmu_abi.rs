@@ -5,18 +5,16 @@
 //! sequences can be sent exactly as a faulty master would send them.
 //!
 //! The variables and the sampling order are those of docs/fmu-interface.md; the required
-//! behaviour is that of ../shared/FMI.md. Every log line the FMUs emit is captured through a
-//! small C logger shim (the message is variadic; only C can walk a `va_list`) compiled with the
-//! system `cc` at the first use.
+//! behaviour is that of docs/fmi.md. Every log line the FMUs emit is captured through the C
+//! logger shim of `fmi2-sys` (the message is variadic; only C can walk a `va_list`).
 //!
 //! Requires the packaged FMUs: `cargo run --release -p harness -- package` (scripts/test does).
 
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
-use std::process::Command;
 use std::ptr;
-use std::sync::{Mutex, OnceLock};
+use std::sync::Mutex;
 
 use fmi2_import::fmu::Fmu;
 use fmi2_sys::{
@@ -33,7 +31,7 @@ const FMI2_MODEL_EXCHANGE: c_int = 0;
 
 /// The communication step of every scenario (the controller's default sample period).
 const H: f64 = 0.01;
-/// Hover thrust of the default vehicle, `m g` (SPEC §2: m = 0.5 kg, g = 9.81 m/s2).
+/// Hover thrust of the default vehicle, `m g` (docs/design.md §2: m = 0.5 kg, g = 9.81 m/s2).
 const HOVER_T: f64 = 4.905;
 
 const CONTROLLER: &str = "QuadController";
@@ -51,82 +49,29 @@ const WALL_CLOCK: [&str; 3] = ["att_solve_time", "tq_solve_time", "step_time"];
 
 // ---- the logger ---------------------------------------------------------------------------
 
-/// The C shim: formats the variadic message and hands it, together with the raw format string,
-/// to the sink whose pointer is the first field of the `componentEnvironment`.
-const LOGGER_C: &str = r#"
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-
-typedef void (*e2e_sink_fn)(void *env, const char *instance, int status, const char *category,
-                            const char *format, const char *text);
-typedef struct { e2e_sink_fn sink; } e2e_env_head;
-
-void e2e_logger(void *env, const char *instance, int status, const char *category,
-                const char *format, ...) {
-    char small[1024];
-    va_list args, again;
-    int needed;
-    e2e_sink_fn sink;
-    if (env == NULL) return; /* the FMU lost componentEnvironment: nowhere to record */
-    sink = ((e2e_env_head *)env)->sink;
-    if (format == NULL) {
-        sink(env, instance, status, category, NULL, "(NULL message)");
-        return;
-    }
-    va_start(args, format);
-    va_copy(again, args);
-    needed = vsnprintf(small, sizeof small, format, args);
-    va_end(args);
-    if (needed < 0) {
-        sink(env, instance, status, category, format, format);
-    } else if ((size_t)needed < sizeof small) {
-        sink(env, instance, status, category, format, small);
-    } else {
-        char *big = (char *)malloc((size_t)needed + 1);
-        if (big == NULL) {
-            sink(env, instance, status, category, format, small);
-        } else {
-            vsnprintf(big, (size_t)needed + 1, format, again);
-            sink(env, instance, status, category, format, big);
-            free(big);
-        }
-    }
-    va_end(again);
-}
-"#;
-
-type SinkFn = unsafe extern "C" fn(
-    *mut c_void,
-    *const c_char,
-    c_int,
-    *const c_char,
-    *const c_char,
-    *const c_char,
-);
-
 /// One line the FMU logged.
 #[derive(Clone, Debug)]
 struct LogLine {
     instance: String,
     status: Fmi2Status,
     category: String,
-    /// The format string the FMU passed (FMI.md: always `"%s"`).
+    /// The format string the FMU passed (docs/fmi.md §12: always `"%s"`).
     format: Option<String>,
     message: String,
 }
 
-/// What `componentEnvironment` points at. `repr(C)`: the shim reads `sink` as the first field.
+/// What `componentEnvironment` points at. `repr(C)`: the logger shim of `fmi2-sys` reads the
+/// sink from the first field.
 #[repr(C)]
 struct LogEnv {
-    sink: SinkFn,
+    head: fmi2_sys::LogEnvHead,
     lines: Mutex<Vec<LogLine>>,
 }
 
 impl LogEnv {
     fn new() -> Box<LogEnv> {
         Box::new(LogEnv {
-            sink: log_sink,
+            head: fmi2_sys::LogEnvHead { sink: log_sink },
             lines: Mutex::new(Vec::new()),
         })
     }
@@ -180,38 +125,9 @@ unsafe extern "C" fn log_sink(
     }));
 }
 
-/// The shim's `e2e_logger`, compiled once per test process. The library file is deleted right
-/// after it is loaded (it stays mapped), so nothing is left on disk.
+/// The variadic logger: the C shim of `fmi2-sys`, which the importer uses too.
 fn logger() -> Fmi2CallbackLogger {
-    static SHIM: OnceLock<(Library, Fmi2CallbackLogger)> = OnceLock::new();
-    SHIM.get_or_init(|| {
-        let dir = tempfile::Builder::new()
-            .prefix("e2e-logger-")
-            .tempdir()
-            .expect("a temporary folder for the logger shim");
-        let src = dir.path().join("logger.c");
-        let lib = dir.path().join("libe2e_logger.so");
-        std::fs::write(&src, LOGGER_C).unwrap();
-        let out = Command::new("cc")
-            .args([
-                "-shared", "-fPIC", "-O1", "-Wall", "-Wextra", "-Werror", "-o",
-            ])
-            .arg(&lib)
-            .arg(&src)
-            .output()
-            .expect("run the system C compiler `cc` (it builds the logger shim of these tests)");
-        assert!(
-            out.status.success(),
-            "cc failed on the logger shim:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        // SAFETY: a library with no initialisers, built above.
-        let library = unsafe { Library::new(&lib) }.expect("load the logger shim");
-        // SAFETY: e2e_logger has exactly the fmi2CallbackLogger signature.
-        let f = unsafe { *library.get::<Fmi2CallbackLogger>(b"e2e_logger\0").unwrap() };
-        (library, f)
-    })
-    .1
+    fmi2_sys::fmi2sys_logger
 }
 
 // ---- the loaded FMU -----------------------------------------------------------------------
@@ -924,7 +840,7 @@ fn controller_standard_sequence_commands_hover_at_rest() {
     );
 }
 
-/// At the start point at rest, the first command is hover, T = m g (SPEC §7: previous inputs at
+/// At the start point at rest, the first command is hover, T = m g (docs/design.md §7: previous inputs at
 /// hover). With a resting reference (every waypoint at the start point) all four kinds hold
 /// m g to the QP tolerance. On the default reference, which starts at rest but moves at once,
 /// pid and lqr still give m g exactly at t = 0, and the MPCs, which look 0.2 s ahead and see the
@@ -987,7 +903,7 @@ fn controller_first_command_at_the_start_point_is_m_g() {
 
 /// docs/fmu-interface.md: "The tuning sets the defaults of every bound and weight below; a bound
 /// or weight set explicitly overrides it." With tuning = paper the defaults are Tables 1-2 as
-/// printed (SPEC §5, §6, §6b).
+/// printed (docs/design.md §5, §6, §6b).
 #[test]
 fn controller_tuning_paper_sets_the_printed_tables_as_defaults() {
     let m = Model::open(CONTROLLER);
@@ -1036,7 +952,7 @@ fn controller_tuning_paper_sets_the_printed_tables_as_defaults() {
     );
 }
 
-/// FMI.md: accept `file:///path`, `file:/path` and `file://localhost/path`; copy the
+/// docs/fmi.md §5: accept `file:///path`, `file:/path` and `file://localhost/path`; copy the
 /// instance name; pass `componentEnvironment` back; format `"%s"` with the message.
 #[test]
 fn instantiate_accepts_every_file_uri_spelling_and_copies_its_arguments() {

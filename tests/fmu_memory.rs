@@ -1,5 +1,5 @@
 //! 1000 instantiate / initialize / step / FMU-state / free cycles of each packaged FMU in one
-//! process: resident memory must not grow (FMI.md: "no leak over thousands of
+//! process: resident memory must not grow (docs/fmi.md §13: "no leak over thousands of
 //! instantiate/free cycles") and no thread may be left running after `fmi2FreeInstance`.
 //!
 //! Its own test file, so its own process: no other test allocates while the resident set is

@@ -1,6 +1,6 @@
 //! `harness`: the co-simulation harness of the quadcopter study (see `harness --help`).
 //!
-//! Without a command: package the FMUs if missing or stale, run SPEC §7 scenarios 1 and 2
+//! Without a command: package the FMUs if missing or stale, run docs/design.md §7 scenarios 1 and 2
 //! through them for mpc, mpc_dob, pid and lqr (default tuning) and mpc (paper tuning), print the
 //! comparison with the paper's Table 3 and write `results/`. Only this file prints; every error
 //! is one line naming the FMU, the call and the time, with a non-zero exit.
@@ -28,7 +28,7 @@ use harness::{bench, sweep};
     version,
     about = "FMI 2.0 co-simulation harness of the two-layer MPC quadcopter study",
     long_about = "FMI 2.0 co-simulation harness of the two-layer MPC quadcopter study.\n\n\
-        Without a command: package the FMUs if missing or stale, run SPEC §7 scenarios 1 and 2 \
+        Without a command: package the FMUs if missing or stale, run docs/design.md §7 scenarios 1 and 2 \
         through them (mpc, mpc_dob, pid, lqr with the default tuning, mpc with the paper tuning), \
         print the comparison with the paper's Table 3 and write results/ (CSV per run, \
         summary.json, figures)."
@@ -50,7 +50,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Cmd {
-    /// Run the study through the FMUs: a table (or JSON lines) of the SPEC §7 metrics.
+    /// Run the study through the FMUs: a table (or JSON lines) of the docs/design.md §7 metrics.
     Study(StudyArgs),
     /// Simulate one FMU alone, like `fmpy simulate`; CSV to --output or stdout.
     Simulate(SimulateArgs),

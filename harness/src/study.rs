@@ -1,4 +1,4 @@
-//! The SPEC §7 study through the two FMUs: the system `[controller, plant]` coupled by equal
+//! The docs/design.md §7 study through the two FMUs: the system `[controller, plant]` coupled by equal
 //! names (plant outputs `x .. r` -> controller inputs, controller outputs `T, tau_*` -> plant
 //! inputs), Gauss-Seidel with the controller first at `h = 0.01 s` over 10 s, the metrics of
 //! `study-metrics` computed from the recorded rows `k = 0..N-1` exactly as the in-process study
@@ -6,7 +6,7 @@
 //!
 //! What the FMUs are told per run: the controller's `controller` (1 mpc, 2 mpc_dob, 3 pid,
 //! 4 lqr) and `tuning` (1 default, 2 paper), the plant's `wind_model` (scenario 1: 1 none,
-//! scenario 2: 3 gust with the plant's default SPEC §3 gust). The plant starts at rest at the
+//! scenario 2: 3 gust with the plant's default docs/design.md §3 gust). The plant starts at rest at the
 //! controller's reference at the start time (binding `controller.x_ref -> plant.x0`, ...).
 //!
 //! Read back after initialization: the enforced bounds (`att_angle_max` .. `dtaup_max`), the

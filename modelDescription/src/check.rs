@@ -1,4 +1,4 @@
-//! The FMI 2.0 rules of `shared/FMI.md` (FMI 2.0.4 sections 2.2.1-2.2.8), in the spirit of fmpy's
+//! The FMI 2.0 rules of docs/fmi.md §14.3 (FMI 2.0.4 sections 2.2.1-2.2.8), in the spirit of fmpy's
 //! validator. Every message names the element or variable at fault.
 
 use std::collections::{BTreeSet, HashMap, HashSet};

@@ -2,7 +2,7 @@
 //! conversion that parses each value and names the element and attribute at fault. Unknown attributes
 //! and elements (vendor annotations, FMI 2.0.x additions) are ignored by serde's default behaviour.
 //!
-//! serde-xml-rs 0.8: attributes are read only through `@name` renames (NOTES.md).
+//! serde-xml-rs 0.8: attributes are read only through `@name` renames (docs/notes.md §2).
 
 use serde::Deserialize;
 

@@ -60,7 +60,7 @@ def test_controller_starts_at_hover_with_inputs_held_at_the_start(controller_fmu
     assert len(t) == 101
     # Before it has acted, the command is the previous input: hover.
     assert abs(t[0] - hover) < 1e-9
-    # The reference starts at rest (SPEC §4) and has moved by < 0.1 mm after 0.3 s, so the first
+    # The reference starts at rest (docs/design.md §4) and has moved by < 0.1 mm after 0.3 s, so the first
     # commands stay near hover: the MPCs' 0.2 s look-ahead starts the rate-bounded climb early
     # (2.6e-5 N at the first step). The measurement is held while the reference rises (z_ref
     # gains 2 cm in 1 s), so the controller rightly climbs, and mpc_dob's observer reads the

@@ -10,7 +10,9 @@
 //! sample period) and leaves the command `u_k` in the outputs, to be applied by the plant over
 //! `[t_k, t_k + h]` in a Gauss-Seidel master (controller first). No hidden one-step delay.
 
-use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
+use fmi2_export::{
+    Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+};
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::{
     Controller, ControllerKind, Diagnostics, RefSample, Reference, Tuning, TuningKind,
@@ -66,29 +68,32 @@ struct Snapshot {
 }
 
 impl QuadControllerFmu {
-    fn build(settings: &Settings) -> Result<Built, String> {
+    fn build(settings: &Settings) -> Result<Built, ModelError> {
         let tuning = settings.effective_tuning();
         tuning
             .validate()
-            .map_err(|e| format!("inconsistent tuning: {e}"))?;
+            .map_err(|e| ModelError::Inconsistent(format!("inconsistent tuning: {e}")))?;
         settings
             .model
             .validate()
-            .map_err(|e| format!("controller model (model_*): {e}"))?;
+            .map_err(|e| ModelError::Inconsistent(format!("controller model (model_*): {e}")))?;
         let cfg = settings.reference_config()?;
-        let reference =
-            Arc::new(reference_for(&tuning, &settings.model, cfg).map_err(|e| e.to_string())?);
+        let reference = Arc::new(
+            reference_for(&tuning, &settings.model, cfg)
+                .map_err(|e| ModelError::Inconsistent(e.to_string()))?,
+        );
         let mut ctrl = build_controller(
             settings.controller,
             &tuning,
             &settings.model,
             reference.clone(),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| ModelError::Inconsistent(e.to_string()))?;
         if !(settings.t_prev0.is_finite() && settings.t_prev0 > 0.0) {
-            return Err(format!(
-                "T_prev0 = {} N must be finite and > 0",
-                settings.t_prev0
+            return Err(ModelError::invalid(
+                "T_prev0",
+                settings.t_prev0,
+                "must be finite and > 0 N",
             ));
         }
         // docs/design.md §7: at rest, previous inputs at hover; the hover that really holds the
@@ -130,7 +135,7 @@ impl Model for QuadControllerFmu {
         include_str!("usage.html")
     }
 
-    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         Ok(QuadControllerFmu {
             s: default_settings(),
             built: None,
@@ -144,7 +149,7 @@ impl Model for QuadControllerFmu {
         self.s.counts = [None; 3];
     }
 
-    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String> {
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
         let built = Self::build(&self.s)?;
         self.out = Self::resting_outputs(&self.s, &built.reference, built.reference.t_start());
         log.debug(
@@ -185,7 +190,7 @@ impl Model for QuadControllerFmu {
         Ok(())
     }
 
-    fn save_state(&self) -> Result<Vec<u8>, String> {
+    fn save_state(&self) -> Result<Vec<u8>, ModelError> {
         let snap = Snapshot {
             version: STATE_VERSION,
             settings: self.s.clone(),
@@ -195,20 +200,23 @@ impl Model for QuadControllerFmu {
                 .map(|b| (b.settings.clone(), b.ctrl.save_state())),
             out: self.out,
         };
-        bincode::serialize(&snap).map_err(|e| format!("cannot serialize the controller state: {e}"))
+        bincode::serialize(&snap)
+            .map_err(|e| ModelError::Failed(format!("cannot serialize the controller state: {e}")))
     }
 
-    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let snap: Snapshot =
-            bincode::deserialize(bytes).map_err(|e| format!("corrupt controller state: {e}"))?;
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), ModelError> {
+        let snap: Snapshot = bincode::deserialize(bytes)
+            .map_err(|e| ModelError::State(format!("corrupt controller state: {e}")))?;
         if snap.version != STATE_VERSION {
-            return Err(format!(
+            return Err(ModelError::State(format!(
                 "controller state version {} is not the supported {STATE_VERSION}",
                 snap.version
-            ));
+            )));
         }
         if snap.settings.overrides.len() != tunable_count() {
-            return Err("corrupt controller state: wrong number of tunables".into());
+            return Err(ModelError::State(
+                "corrupt controller state: wrong number of tunables".into(),
+            ));
         }
         let built = match snap.built {
             None => None,
@@ -219,7 +227,9 @@ impl Model for QuadControllerFmu {
                     Some(b) if b.settings == settings => b,
                     _ => Self::build(&settings)?,
                 };
-                b.ctrl.load_state(&dynamic).map_err(|e| e.to_string())?;
+                b.ctrl
+                    .load_state(&dynamic)
+                    .map_err(|e| ModelError::State(e.to_string()))?;
                 Some(b)
             }
         };

@@ -1,6 +1,7 @@
 //! What the user sets on the controller FMU: its parameters and inputs as plain data
 //! (`Settings`), their defaults, and the tuning, reference and controller they select.
 
+use fmi2_export::ModelError;
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning, TuningKind};
 use quad_model::{Fields, QuadParams, State};
 use serde::{Deserialize, Serialize};
@@ -89,10 +90,14 @@ impl Settings {
         t
     }
 
-    pub(crate) fn reference_config(&self) -> Result<ReferenceConfig, String> {
+    pub(crate) fn reference_config(&self) -> Result<ReferenceConfig, ModelError> {
         let n = self.n_waypoints;
         if !(2..=MAX_WAYPOINTS as i32).contains(&n) {
-            return Err(format!("n_waypoints = {n} must be in 2..={MAX_WAYPOINTS}"));
+            return Err(ModelError::invalid(
+                "n_waypoints",
+                n,
+                format!("must be in 2..={MAX_WAYPOINTS}"),
+            ));
         }
         let used = &self.waypoints[..n as usize];
         Ok(ReferenceConfig {

@@ -1,4 +1,4 @@
-//! What the flat reference needs of the bounds (SPEC §4, §9b): the plain min-snap reference at
+//! What the flat reference needs of the bounds (docs/design.md §4, §9b): the plain min-snap reference at
 //! 16 / 18 / 20 / 24 / 26 control points and the bound-aware one of the `default` tuning at
 //! 20 to 26, against the printed Table 1 (`paper`) and the `default` tuning's bounds; and
 //! whether a bound-aware reference can fit the printed Table 1 at all.

@@ -1,5 +1,5 @@
 //! Factory: one constructor for every controller kind, so a study (or the FMU) swaps only a
-//! parameter (SPEC §8).
+//! parameter (docs/design.md §8).
 
 use crate::baselines::lqr::Lqr;
 use crate::baselines::pid::Pid;
@@ -30,12 +30,12 @@ pub fn build_controller(
 
 /// The reference a controller with `tuning` tracks: `cfg` (waypoints, times, degree, yaw) with
 /// the tuning's number of control points and the derivative limits that make the flat inputs
-/// fit the tuning's enforced bounds (SPEC §9b: bound-aware spline, `ReferenceConfig::with_limits_for`).
+/// fit the tuning's enforced bounds (docs/design.md §9b: bound-aware spline, `ReferenceConfig::with_limits_for`).
 ///
 /// When no spline through the waypoints meets those limits (the spline problem is infeasible:
-/// always so for the `paper` tuning, whose `tau'` rate bound no resting reference fits, SPEC §9b),
-/// it falls back to the plain min-snap reference of SPEC §4 with the same control points, so the
-/// tuning stays runnable (SPEC §6b); `reference.config().limits.any()` tells which one was built.
+/// always so for the `paper` tuning, whose `tau'` rate bound no resting reference fits, docs/design.md §9b),
+/// it falls back to the plain min-snap reference of docs/design.md §4 with the same control points, so the
+/// tuning stays runnable (docs/design.md §6b); `reference.config().limits.any()` tells which one was built.
 pub fn reference_for(
     tuning: &Tuning,
     model: &QuadParams,

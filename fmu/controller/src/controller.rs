@@ -161,7 +161,7 @@ pub trait Controller: Send {
     fn reset(&mut self);
 
     /// Sets the thrust (N) applied before the first step, the `u_{-1}` of the thrust rate
-    /// bound. At construction (and after `reset`) it is the model's hover `m g`; SPEC §7 starts
+    /// bound. At construction (and after `reset`) it is the model's hover `m g`; docs/design.md §7 starts
     /// at rest with the previous inputs at hover, and a vehicle resting in hover was held by the
     /// *plant's* `m g`, which is also the `T_{-1}` the violation count uses (study-metrics).
     /// With a mass error in the model the two differ, and under the printed thrust rate bound

@@ -1,4 +1,4 @@
-//! Computed torque control (paper eq. 10-11, SPEC §6): with `M(eta) = I W(eta)` and
+//! Computed torque control (paper eq. 10-11, docs/design.md §6): with `M(eta) = I W(eta)` and
 //! `V = I W_dot eta_dot + (W eta_dot) x (I W eta_dot)`, the law `tau = M tau' + V` turns the
 //! rotational dynamics into three double integrators `eta_ddot = tau'`.
 

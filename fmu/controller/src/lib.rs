@@ -1,5 +1,5 @@
 //! Two-layer optimisation-based quadcopter controller (Nguyen, Prodan, Lefèvre), restated in
-//! `SPEC.md`: an offline flat B-spline reference (§4), an attitude MPC on the linearised
+//! `docs/design.md`: an offline flat B-spline reference (§4), an attitude MPC on the linearised
 //! translation dynamics (§5), a CTC-MPC torque layer (§6), an offset-free variant with a
 //! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
 

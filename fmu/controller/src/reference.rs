@@ -1,21 +1,21 @@
-//! Offline flat reference (SPEC §4): a clamped B-spline per axis through the waypoints,
+//! Offline flat reference (docs/design.md §4): a clamped B-spline per axis through the waypoints,
 //! fully at rest at both ends, and the flatness map to `(T, eta)` with exact derivatives.
 //!
 //! - Spline: degree `p` (default 5), `n_ctrl` control points, uniform clamped knots on
 //!   `[t_0, t_N]`. The control points minimise `int |snap|^2 dt` (exact quadratic form) subject
 //!   to every waypoint at its time and velocity, acceleration, jerk and snap zero at both ends
-//!   (`design`). With `limits` set, the same problem gets bounds on a 10 ms grid (SPEC §9b,
+//!   (`design`). With `limits` set, the same problem gets bounds on a 10 ms grid (docs/design.md §9b,
 //!   bound-aware design): linear ones on the spline's derivatives, and bounds on the flat map's
 //!   outputs (`T`, its rate, the angles, their rates, `eta_ddot`) imposed by sequential
 //!   linearisation, so they hold for the exact map. Solved with Clarabel.
-//! - Flat map: `a = acc + g e3 - F_drag(vel)/m` (nominal drag, no wind, SPEC §5), `T = m |a|`,
+//! - Flat map: `a = acc + g e3 - F_drag(vel)/m` (nominal drag, no wind, docs/design.md §5), `T = m |a|`,
 //!   `zb = a/|a|`, `phi = asin(zb_x s(psi) - zb_y c(psi))`,
 //!   `theta = atan2(zb_x c(psi) + zb_y s(psi), zb_z)`, propagated through second-order jets in
 //!   time so `eta_dot`, `eta_ddot` are exact (they use jerk and snap of the spline).
-//! - `ReferenceConfig::default()` is the plain min-snap reference of SPEC §4 (no limits): it does
-//!   not fit the `default` tuning's bounds (SPEC §9b). The controllers build theirs with
+//! - `ReferenceConfig::default()` is the plain min-snap reference of docs/design.md §4 (no limits): it does
+//!   not fit the `default` tuning's bounds (docs/design.md §9b). The controllers build theirs with
 //!   `ReferenceConfig::for_tuning` / `with_limits_for`, which add the limits that make it fit
-//!   their tuning's bounds. With the SPEC waypoints and the 5 % margin that needs at least 24
+//!   their tuning's bounds. With the default waypoints (docs/design.md §4) and the 5 % margin that needs at least 24
 //!   control points: with 20 the smallest achievable peak thrust rate is 0.309 N/s, above the
 //!   printed 0.003 N per 10 ms step (`examples/reference_report.rs`).
 
@@ -43,7 +43,7 @@ const REST_ORDERS: usize = 4;
 /// Bounds the spline problem may be asked to respect. `None` fields are not constrained. All act
 /// on a dense time grid (every 10 ms at most, plus the knots).
 /// - The first six are linear in the control points: bounds on one axis's derivative.
-/// - The last six bound the flat map's outputs (SPEC §4), nonlinear in the control points: they
+/// - The last six bound the flat map's outputs (docs/design.md §4), nonlinear in the control points: they
 ///   are imposed by sequential linearisation and hold for the exact map at the solution.
 ///
 /// Bounding a rate bounds the per-step change at any sample period `dt` by `rate * dt` (mean
@@ -82,7 +82,7 @@ pub struct ReferenceConfig {
     pub waypoints: Vec<[f64; 3]>,
     /// Their times (s), strictly increasing; the first is the start of the trajectory.
     pub times: Vec<f64>,
-    /// Spline degree (SPEC: 5).
+    /// Spline degree (docs/design.md §4: 5).
     pub degree: usize,
     /// Control points per axis.
     pub n_ctrl: usize,
@@ -92,7 +92,7 @@ pub struct ReferenceConfig {
 }
 
 impl Default for ReferenceConfig {
-    /// SPEC §4 waypoints and times, degree 5, 20 control points, `psi_ref = 0`, no derivative
+    /// docs/design.md §4 waypoints and times, degree 5, 20 control points, `psi_ref = 0`, no derivative
     /// limits: the plain min-snap reference. Controllers use [`ReferenceConfig::for_tuning`].
     fn default() -> Self {
         Self {
@@ -182,7 +182,7 @@ impl DerivativeLimits {
     ///   a per-axis crackle limit `g dtaup/dt`, divided by `|c(psi)| + |s(psi)|` so it also bounds
     ///   the yaw-rotated components the angles depend on.
     ///
-    /// `psi` is constant (SPEC §4), so `dpsi` needs nothing.
+    /// `psi` is constant (docs/design.md §4), so `dpsi` needs nothing.
     pub fn for_bounds(
         b: &Bounds,
         model: &QuadParams,
@@ -288,7 +288,7 @@ impl DerivativeLimits {
     }
 }
 
-/// The bounds a tuning enforces, in the form the metrics check (SPEC §6b).
+/// The bounds a tuning enforces, in the form the metrics check (docs/design.md §6b).
 pub fn enforced_bounds(t: &Tuning) -> Bounds {
     let (a, q) = (&t.attitude, &t.torque);
     Bounds {
@@ -306,9 +306,9 @@ pub fn enforced_bounds(t: &Tuning) -> Bounds {
 }
 
 impl ReferenceConfig {
-    /// The reference a controller with tuning `tuning` uses: SPEC §4 waypoints, `tuning.n_ctrl`
+    /// The reference a controller with tuning `tuning` uses: docs/design.md §4 waypoints, `tuning.n_ctrl`
     /// control points, and derivative limits that make it fit the tuning's bounds
-    /// (SPEC §9b: "design the reference so that it fits the bounds").
+    /// (docs/design.md §9b: "design the reference so that it fits the bounds").
     pub fn for_tuning(tuning: &Tuning, model: &QuadParams) -> Result<Self, ReferenceError> {
         Self {
             n_ctrl: tuning.n_ctrl,
@@ -372,7 +372,7 @@ impl ReferenceConfig {
         if !(REST_ORDERS + 1..=MAX_DEGREE).contains(&self.degree) {
             return bad(format!(
                 "degree = {}: must be in {}..={MAX_DEGREE} (rest in snap at both ends needs a \
-                 snap, SPEC §4)",
+                 snap, docs/design.md §4)",
                 self.degree,
                 REST_ORDERS + 1
             ));
@@ -405,7 +405,7 @@ struct Span {
     d: [[[f64; MAX_DEGREE + 1]; REST_ORDERS + 1]; 3],
 }
 
-/// The flat reference of SPEC §4. Built once, offline; `sample` is allocation-free.
+/// The flat reference of docs/design.md §4. Built once, offline; `sample` is allocation-free.
 #[derive(Clone, Debug)]
 pub struct Reference {
     cfg: ReferenceConfig,
@@ -649,7 +649,7 @@ fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) ->
     }
 }
 
-/// The flat map of SPEC §4 on jets: `(T, phi, theta)` with their first two time derivatives,
+/// The flat map of docs/design.md §4 on jets: `(T, phi, theta)` with their first two time derivatives,
 /// from the flat outputs' derivatives (velocity to snap) and a constant yaw and `d_hat`.
 fn flat_jets(
     model: &QuadParams,
@@ -660,7 +660,7 @@ fn flat_jets(
     psi: f64,
     d_hat: [f64; 3],
 ) -> (Jet, Jet, Jet) {
-    // F_drag,i = -k A_i |v_i| v_i (SPEC §2), with v = vel (no wind); its jet uses acc and jerk.
+    // F_drag,i = -k A_i |v_i| v_i (docs/design.md §2), with v = vel (no wind); its jet uses acc and jerk.
     let k = 0.5 * model.rho * model.cd;
     let a: [Jet; 3] = std::array::from_fn(|i| {
         let gravity = if i == 2 { model.g } else { 0.0 };
@@ -676,9 +676,9 @@ fn flat_jets(
     (norm * model.m, phi, theta)
 }
 
-/// Flatness map (SPEC §4): `a = acc + g e3 - F_drag(vel)/m - d_hat`; `T = m|a|`; `zb = a/|a|`;
+/// Flatness map (docs/design.md §4): `a = acc + g e3 - F_drag(vel)/m - d_hat`; `T = m|a|`; `zb = a/|a|`;
 /// `phi = asin(zb_x s(psi) - zb_y c(psi))`, `theta = atan2(zb_x c(psi) + zb_y s(psi), zb_z)`.
-/// `F_drag` is the model's nominal drag on `vel` with no wind (SPEC §5); zero when `cd = 0`.
+/// `F_drag` is the model's nominal drag on `vel` with no wind (docs/design.md §5); zero when `cd = 0`.
 /// Returns `(T, phi, theta)`; `(0, 0, 0)` when `a = 0` (free fall: no thrust direction).
 pub fn flat_thrust_angles(
     model: &QuadParams,
@@ -694,7 +694,7 @@ pub fn flat_thrust_angles(
     (t.v, phi.v, theta.v)
 }
 
-/// What a reference needs of a set of bounds (SPEC §4: "report what the reference needs of the
+/// What a reference needs of a set of bounds (docs/design.md §4: "report what the reference needs of the
 /// Table 1 rate budgets"), at one sample period. SI units and radians.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoundReport {

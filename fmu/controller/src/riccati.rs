@@ -1,4 +1,4 @@
-//! Discrete algebraic Riccati equation (DARE) for the LQR baseline (SPEC §8):
+//! Discrete algebraic Riccati equation (DARE) for the LQR baseline (docs/design.md §8):
 //!
 //! `P = Q + A'PA - A'PB (R + B'PB)^-1 B'PA`,  `K = (R + B'PB)^-1 B'PA`,  `u = -K x`.
 //!
@@ -259,7 +259,7 @@ mod tests {
         }
     }
 
-    /// The torque layer's per-axis model (SPEC §6, eq. 14) with its default weights.
+    /// The torque layer's per-axis model (docs/design.md §6, eq. 14) with its default weights.
     #[test]
     fn double_integrator_satisfies_the_riccati_equation() {
         let dt = 0.01;

@@ -1,5 +1,5 @@
-//! The two tunings of SPEC §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
-//! `default` changes only what SPEC §9/§9b and this project's measurements show must change.
+//! The two tunings of docs/design.md §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
+//! `default` changes only what docs/design.md §9/§9b and this project's measurements show must change.
 //! Every departure is listed in the README's tuning table with its measured effect.
 
 use quad_model::field;
@@ -35,7 +35,7 @@ impl TuningKind {
     }
 }
 
-/// Top layer (SPEC §5): state `[xi; xi_dot]`, input `[T, phi, theta]`.
+/// Top layer (docs/design.md §5): state `[xi; xi_dot]`, input `[T, phi, theta]`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AttitudeTuning {
     pub np: usize,
@@ -54,7 +54,7 @@ pub struct AttitudeTuning {
     pub dt_max: f64,
 }
 
-/// Lower layer (SPEC §6): state `[eta; eta_dot]`, input `tau'`.
+/// Lower layer (docs/design.md §6): state `[eta; eta_dot]`, input `tau'`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TorqueTuning {
     pub np: usize,
@@ -83,7 +83,7 @@ pub struct Tuning {
     pub torque: TorqueTuning,
     /// L1 penalty on the slack of every soft (angle) constraint.
     pub slack_weight: f64,
-    /// Number of B-spline control points per axis of the reference (SPEC §4: 16 to 20).
+    /// Number of B-spline control points per axis of the reference (docs/design.md §4: 16 to 20).
     pub n_ctrl: usize,
 }
 
@@ -129,17 +129,17 @@ impl Tuning {
     pub fn default_tuning() -> Self {
         let mut t = Self::paper();
         t.kind = TuningKind::Default;
-        // SPEC §9b: a 100 ms attitude horizon cannot anticipate the printed T rate bound.
+        // docs/design.md §9b: a 100 ms attitude horizon cannot anticipate the printed T rate bound.
         t.attitude.np = 20;
-        // SPEC §9 cause 1: Qx = 1000 against Qu = 1.5 makes the inner loop slower than the outer one.
+        // docs/design.md §9 cause 1: Qx = 1000 against Qu = 1.5 makes the inner loop slower than the outer one.
         t.torque.qu = t.torque.qu.map(|q| q * 0.01);
-        // SPEC §9b: a resting min-snap reference needs 4-5x the printed tau' rate budget.
+        // docs/design.md §9b: a resting min-snap reference needs 4-5x the printed tau' rate budget.
         t.torque.dtaup_max = 10.0 * DEG;
-        // SPEC §9b: the reference must fit the enforced bounds. With 20 control points no spline
+        // docs/design.md §9b: the reference must fit the enforced bounds. With 20 control points no spline
         // through the waypoints meets the bound-aware limits of the printed T rate bound
         // (`ReferenceConfig::with_limits_for`); 26 is the fewest that does.
         t.n_ctrl = 26;
-        // Better terminal cost (SPEC §6b): the printed Qtx weighs the terminal velocities by 1,
+        // Better terminal cost (docs/design.md §6b): the printed Qtx weighs the terminal velocities by 1,
         // so a 200 ms horizon may end at speed and the loop, whose inner attitude lag the top
         // layer does not model, overshoots into a saturated oscillation: from a 5 cm offset it
         // diverged. 200 on the terminal velocities makes 5 and 20 cm offsets converge (README).

@@ -771,7 +771,7 @@ fn new_model<M: Model>(
         visible,
         logger,
     };
-    let mut model = M::new(&ctx)?;
+    let mut model = M::new(&ctx).map_err(|e| e.to_string())?;
     M::declaration()
         .apply_start_values(&mut model)
         .map_err(|e| format!("declaration error: {e}"))?;

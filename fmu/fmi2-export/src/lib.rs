@@ -8,7 +8,9 @@
 //!
 //! ```
 //! use std::sync::OnceLock;
-//! use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
+//! use fmi2_export::{
+//!     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+//! };
 //!
 //! struct Decay {
 //!     k: f64,
@@ -33,12 +35,12 @@
 //!             b.build().unwrap_or_else(|e| panic!("{e}"))
 //!         })
 //!     }
-//!     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+//!     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
 //!         Ok(Decay { k: 0.0, x: 1.0 })
 //!     }
-//!     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+//!     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), ModelError> {
 //!         if self.k < 0.0 {
-//!             return Err(format!("parameter 'k' = {} must be >= 0", self.k));
+//!             return Err(ModelError::invalid("k", self.k, "must be >= 0"));
 //!         }
 //!         Ok(())
 //!     }
@@ -46,15 +48,15 @@
 //!         self.x *= (-self.k * h).exp();
 //!         Ok(())
 //!     }
-//!     fn save_state(&self) -> Result<Vec<u8>, String> {
+//!     fn save_state(&self) -> Result<Vec<u8>, ModelError> {
 //!         let mut b = vec![1u8]; // the model's own format version
 //!         b.extend_from_slice(&self.k.to_le_bytes());
 //!         b.extend_from_slice(&self.x.to_le_bytes());
 //!         Ok(b)
 //!     }
-//!     fn load_state(&mut self, b: &[u8]) -> Result<(), String> {
+//!     fn load_state(&mut self, b: &[u8]) -> Result<(), ModelError> {
 //!         if b.len() != 17 || b[0] != 1 {
-//!             return Err("Decay state: wrong size or version".into());
+//!             return Err(ModelError::State("Decay state: wrong size or version".into()));
 //!         }
 //!         self.k = f64::from_le_bytes(b[1..9].try_into().unwrap());
 //!         self.x = f64::from_le_bytes(b[9..17].try_into().unwrap());
@@ -158,6 +160,39 @@ pub struct InstanceContext<'a> {
     pub logger: &'a Logger,
 }
 
+/// Why a model refused or failed a call. The message names the variable, value or state at
+/// fault; the layer logs it with the fmi2 function and returns `fmi2Error`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ModelError {
+    /// One parameter or input is invalid on its own.
+    #[error("parameter '{name}' = {value} is invalid: {why}")]
+    Invalid {
+        name: String,
+        value: String,
+        why: String,
+    },
+    /// Parameters that are each valid but do not fit together.
+    #[error("{0}")]
+    Inconsistent(String),
+    /// A saved FMU state that cannot be restored (corrupt, of another version or model).
+    #[error("{0}")]
+    State(String),
+    /// The model cannot do what was asked for another reason.
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl ModelError {
+    /// An [`ModelError::Invalid`] for `name` = `value`.
+    pub fn invalid(name: impl Into<String>, value: impl ToString, why: impl Into<String>) -> Self {
+        ModelError::Invalid {
+            name: name.into(),
+            value: value.to_string(),
+            why: why.into(),
+        }
+    }
+}
+
 /// Why a step did not complete.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum StepError {
@@ -183,7 +218,7 @@ pub trait Model: Send + Sized + 'static {
 
     /// A new model. The declared start values are applied right after, through the setters,
     /// so the values set here for declared variables are overwritten.
-    fn new(ctx: &InstanceContext<'_>) -> Result<Self, String>;
+    fn new(ctx: &InstanceContext<'_>) -> Result<Self, ModelError>;
 
     /// `fmi2SetupExperiment`: start time, stop time if defined, tolerance if defined.
     fn setup_experiment(&mut self, _start: f64, _stop: Option<f64>, _tolerance: Option<f64>) {}
@@ -195,13 +230,13 @@ pub trait Model: Send + Sized + 'static {
     fn start_values_applied(&mut self) {}
 
     /// `fmi2EnterInitializationMode`.
-    fn enter_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+    fn enter_initialization(&mut self, _log: &Logger) -> Result<(), ModelError> {
         Ok(())
     }
 
     /// `fmi2ExitInitializationMode`: check the parameters (refuse inconsistent ones with a
     /// message naming them) and compute the outputs at the start time.
-    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String>;
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError>;
 
     /// `fmi2DoStep(t, h)`: advance from `t` to `t + h` with the inputs as set at `t`.
     fn do_step(&mut self, t: f64, h: f64, log: &Logger) -> Result<(), StepError>;
@@ -210,13 +245,13 @@ pub trait Model: Send + Sized + 'static {
     /// model's own versioned format; the layer adds a header with magic, format version, GUID,
     /// length and checksum. Continuing from a restored state must give bitwise the same
     /// outputs.
-    fn save_state(&self) -> Result<Vec<u8>, String>;
+    fn save_state(&self) -> Result<Vec<u8>, ModelError>;
 
     /// Restores what [`Model::save_state`] wrote.
-    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String>;
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), ModelError>;
 
     /// `fmi2Terminate`.
-    fn terminate(&mut self, _log: &Logger) -> Result<(), String> {
+    fn terminate(&mut self, _log: &Logger) -> Result<(), ModelError> {
         Ok(())
     }
 

@@ -7,7 +7,9 @@ mod logger;
 use std::sync::OnceLock;
 
 use fmi2_export::ffi::*;
-use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
+use fmi2_export::{
+    Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+};
 use logger::{Env, callbacks};
 
 struct Broken;
@@ -21,19 +23,19 @@ impl Model for Broken {
             b.build().unwrap_or_else(|e| panic!("{e}"))
         })
     }
-    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         Ok(Broken)
     }
-    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), ModelError> {
         Ok(())
     }
     fn do_step(&mut self, _t: f64, _h: f64, _log: &Logger) -> Result<(), StepError> {
         Ok(())
     }
-    fn save_state(&self) -> Result<Vec<u8>, String> {
+    fn save_state(&self) -> Result<Vec<u8>, ModelError> {
         Ok(Vec::new())
     }
-    fn load_state(&mut self, _bytes: &[u8]) -> Result<(), String> {
+    fn load_state(&mut self, _bytes: &[u8]) -> Result<(), ModelError> {
         Ok(())
     }
 }

@@ -9,7 +9,8 @@ use std::sync::OnceLock;
 
 use fmi2_export::ffi::*;
 use fmi2_export::{
-    Capabilities, Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError,
+    Capabilities, Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError,
+    StepError,
 };
 use logger::{Env, callbacks};
 
@@ -31,33 +32,35 @@ impl Model for Needy {
             b.build().unwrap_or_else(|e| panic!("{e}"))
         })
     }
-    fn new(ctx: &InstanceContext<'_>) -> Result<Self, String> {
-        let dir = ctx
-            .resource_dir
-            .ok_or("Needy needs its resources folder (table.txt)")?;
+    fn new(ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
+        let dir = ctx.resource_dir.ok_or_else(|| {
+            ModelError::Failed("Needy needs its resources folder (table.txt)".into())
+        })?;
         let file = dir.join("table.txt");
         let text = std::fs::read_to_string(&file)
-            .map_err(|e| format!("cannot read '{}': {e}", file.display()))?;
+            .map_err(|e| ModelError::Failed(format!("cannot read '{}': {e}", file.display())))?;
         if text.trim() == "panic" {
             panic!("table.txt says panic");
         }
         let value = text
             .trim()
             .parse()
-            .map_err(|e| format!("'{}': {e}", file.display()))?;
+            .map_err(|e| ModelError::Failed(format!("'{}': {e}", file.display())))?;
         Ok(Needy { value })
     }
-    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), ModelError> {
         Ok(())
     }
     fn do_step(&mut self, _t: f64, _h: f64, _log: &Logger) -> Result<(), StepError> {
         Ok(())
     }
-    fn save_state(&self) -> Result<Vec<u8>, String> {
+    fn save_state(&self) -> Result<Vec<u8>, ModelError> {
         Ok(self.value.to_le_bytes().to_vec())
     }
-    fn load_state(&mut self, _bytes: &[u8]) -> Result<(), String> {
-        Err("never called: canGetAndSetFMUstate is false".into())
+    fn load_state(&mut self, _bytes: &[u8]) -> Result<(), ModelError> {
+        Err(ModelError::State(
+            "never called: canGetAndSetFMUstate is false".into(),
+        ))
     }
 }
 

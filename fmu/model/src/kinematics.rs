@@ -1,4 +1,4 @@
-//! Attitude kinematics (SPEC §1, paper eq. 1). `eta = [phi, theta, psi]`,
+//! Attitude kinematics (docs/design.md §1, paper eq. 1). `eta = [phi, theta, psi]`,
 //! `R = Rz(psi) Ry(theta) Rx(phi)`, body rates `omega = W(eta) eta_dot`.
 
 pub type Mat3 = [[f64; 3]; 3];
@@ -15,7 +15,7 @@ pub fn rotation(eta: [f64; 3]) -> Mat3 {
     ]
 }
 
-/// Thrust direction `R e3` (SPEC §1).
+/// Thrust direction `R e3` (docs/design.md §1).
 pub fn r_e3(eta: [f64; 3]) -> [f64; 3] {
     let (sf, cf) = eta[0].sin_cos();
     let (st, ct) = eta[1].sin_cos();

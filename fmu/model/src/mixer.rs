@@ -1,4 +1,4 @@
-//! Plus-configuration rotor mixer (SPEC §2). Rotor 1 on body +x, 2 on +y, 3 on -x, 4 on -y;
+//! Plus-configuration rotor mixer (docs/design.md §2). Rotor 1 on body +x, 2 on +y, 3 on -x, 4 on -y;
 //! 1 and 3 spin opposite to 2 and 4. `f_j = KT w_j^2`, `T = sum f_j`,
 //! `tau_phi = L (f2 - f4)`, `tau_theta = L (f3 - f1)`, `tau_psi = b (w1^2 - w2^2 + w3^2 - w4^2)`.
 

@@ -1,4 +1,4 @@
-//! Physical parameters (SPEC §2, paper section 4), SI units.
+//! Physical parameters (docs/design.md §2, paper section 4), SI units.
 
 use serde::{Deserialize, Serialize};
 
@@ -65,7 +65,7 @@ impl QuadParams {
         self.m * self.g
     }
 
-    /// Nominal drag force (N) on the air-relative velocity `v_air = xi_dot - v_wind` (SPEC §2):
+    /// Nominal drag force (N) on the air-relative velocity `v_air = xi_dot - v_wind` (docs/design.md §2):
     /// `F_i = -1/2 rho C_D A_i |v_i| v_i`.
     pub fn drag_force(&self, v_air: [f64; 3]) -> [f64; 3] {
         let k = 0.5 * self.rho * self.cd;

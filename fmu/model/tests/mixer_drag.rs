@@ -1,4 +1,4 @@
-//! Mixer and drag claims (SPEC §2).
+//! Mixer and drag claims (docs/design.md §2).
 
 use quad_model::dynamics::derivative;
 use quad_model::mixer::{inverse_mix_squared, mix, rotor_speeds};

@@ -9,7 +9,9 @@
 //! profile. The outputs after `fmi2DoStep(t, h)` are the state at `t + h`, the rotor speeds and
 //! the wrench applied over the step (after the rotor clamp) and the wind used at its start.
 
-use fmi2_export::{Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError};
+use fmi2_export::{
+    Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+};
 use quad_fmi::{Naming, Role, declare, declare_outputs};
 use quad_model::mixer::{mix, rotor_speeds};
 use quad_model::{Field, Fields, QuadParams, State, Wrench, field};
@@ -86,14 +88,18 @@ impl Quadcopter {
         self.plant.as_ref().map_or(self.s.initial, |p| *p.state())
     }
 
-    fn wind_model(&self) -> Result<WindModel, String> {
+    fn wind_model(&self) -> Result<WindModel, ModelError> {
         let w = &self.s.wind;
         Ok(match self.s.wind_model {
             WindKind::None => WindModel::None,
             WindKind::Constant => {
                 let n = quad_model::kinematics::norm(w.dir);
                 if n.is_nan() || n <= 0.0 {
-                    return Err("wind_dir must be a nonzero vector for the constant wind".into());
+                    return Err(ModelError::invalid(
+                        "wind_dir",
+                        format!("{:?}", w.dir),
+                        "must be a nonzero vector for the constant wind",
+                    ));
                 }
                 WindModel::Constant {
                     velocity: w.dir.map(|d| d / n * w.vmax),
@@ -127,6 +133,12 @@ impl Quadcopter {
             wind,
         }
     }
+}
+
+/// A plant that cannot be built from the parameters: the parameter at fault is named in the
+/// message.
+fn plant_error(e: quad_plant::PlantError) -> ModelError {
+    ModelError::Inconsistent(e.to_string())
 }
 
 fn default_settings() -> Settings {
@@ -173,7 +185,7 @@ impl Model for Quadcopter {
         include_str!("usage.html")
     }
 
-    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, String> {
+    fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         let s = default_settings();
         let mut m = Quadcopter {
             s,
@@ -184,11 +196,11 @@ impl Model for Quadcopter {
         Ok(m)
     }
 
-    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String> {
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
         let wind = self.wind_model()?;
         let plant = Plant::new(self.s.params, self.s.initial, wind, self.s.internal_step)
-            .map_err(|e| e.to_string())?;
-        let mut probe = Wind::new(plant.wind().model().clone()).map_err(|e| e.to_string())?;
+            .map_err(plant_error)?;
+        let mut probe = Wind::new(plant.wind().model().clone()).map_err(plant_error)?;
         let w0 = probe.velocity_at(plant.time());
         let wind0: [f64; 3] = std::array::from_fn(|i| w0[i] + self.s.wind_input[i]);
         self.plant = Some(plant);
@@ -208,24 +220,25 @@ impl Model for Quadcopter {
         Ok(())
     }
 
-    fn save_state(&self) -> Result<Vec<u8>, String> {
+    fn save_state(&self) -> Result<Vec<u8>, ModelError> {
         let snap = Snapshot {
             version: STATE_VERSION,
             settings: self.s.clone(),
             plant: self.plant.as_ref().map(Plant::save_state),
             applied: self.applied,
         };
-        bincode::serialize(&snap).map_err(|e| format!("cannot serialize the plant state: {e}"))
+        bincode::serialize(&snap)
+            .map_err(|e| ModelError::Failed(format!("cannot serialize the plant state: {e}")))
     }
 
-    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let snap: Snapshot =
-            bincode::deserialize(bytes).map_err(|e| format!("corrupt plant state: {e}"))?;
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), ModelError> {
+        let snap: Snapshot = bincode::deserialize(bytes)
+            .map_err(|e| ModelError::State(format!("corrupt plant state: {e}")))?;
         if snap.version != STATE_VERSION {
-            return Err(format!(
+            return Err(ModelError::State(format!(
                 "plant state version {} is not the supported {STATE_VERSION}",
                 snap.version
-            ));
+            )));
         }
         let mut restored = Quadcopter {
             s: snap.settings,
@@ -240,8 +253,10 @@ impl Model for Quadcopter {
                 wind,
                 restored.s.internal_step,
             )
-            .map_err(|e| e.to_string())?;
-            plant.load_state(&saved).map_err(|e| e.to_string())?;
+            .map_err(plant_error)?;
+            plant
+                .load_state(&saved)
+                .map_err(|e| ModelError::State(e.to_string()))?;
             restored.plant = Some(plant);
         }
         *self = restored;

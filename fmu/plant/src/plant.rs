@@ -1,5 +1,5 @@
-//! The truth plant (SPEC §2): 12-state rigid body driven by the wrench of clamped rotor
-//! speeds, quadratic drag on the air-relative velocity, wind (SPEC §3), fixed-step RK4.
+//! The truth plant (docs/design.md §2): 12-state rigid body driven by the wrench of clamped rotor
+//! speeds, quadratic drag on the air-relative velocity, wind (docs/design.md §3), fixed-step RK4.
 
 use crate::wind::{Wind, WindModel};
 use quad_model::dynamics::rk4_step;
@@ -7,7 +7,7 @@ use quad_model::mixer::{self as rotors, Wrench};
 use quad_model::{NonFinite, ParamError, QuadParams, State};
 use serde::{Deserialize, Serialize};
 
-/// Largest internal step allowed and the default (SPEC §2: "no larger than 1 ms").
+/// Largest internal step allowed and the default (docs/design.md §2: "no larger than 1 ms").
 pub const DEFAULT_MAX_STEP: f64 = 1e-3;
 
 /// Format version of [`Plant::save_state`].
@@ -137,7 +137,7 @@ pub struct Plant {
 }
 
 impl Plant {
-    /// `max_internal_step` must be in `(0, 1e-3]` s (SPEC §2); use [`DEFAULT_MAX_STEP`].
+    /// `max_internal_step` must be in `(0, 1e-3]` s (docs/design.md §2); use [`DEFAULT_MAX_STEP`].
     pub fn new(
         params: QuadParams,
         initial: State,
@@ -149,7 +149,7 @@ impl Plant {
             return Err(invalid(
                 "max_internal_step",
                 max_internal_step,
-                "must be in (0, 1e-3] s (SPEC §2: internal step no larger than 1 ms)",
+                "must be in (0, 1e-3] s (docs/design.md §2: internal step no larger than 1 ms)",
             ));
         }
         initial.check_finite("initial state")?;
@@ -201,8 +201,8 @@ impl Plant {
 
     /// Advances by the communication step `h`: RK4 in `n = ceil(h/max_step - 1e-9)` equal
     /// substeps (the tolerance keeps `h = 0.01, max = 1e-3` at 10, not 11). The command maps
-    /// to clamped rotor speeds whose wrench is held over the whole step (SPEC §2). The air
-    /// velocity is the internal profile at each substep start plus `wind_input` (SPEC §3),
+    /// to clamped rotor speeds whose wrench is held over the whole step (docs/design.md §2). The air
+    /// velocity is the internal profile at each substep start plus `wind_input` (docs/design.md §3),
     /// held over that substep. On error the plant is unchanged.
     pub fn step(
         &mut self,

@@ -1,4 +1,4 @@
-//! Wind models (SPEC §3): none, constant, the "1 - cosine" gust of scenario 2, and Dryden
+//! Wind models (docs/design.md §3): none, constant, the "1 - cosine" gust of scenario 2, and Dryden
 //! turbulence (MIL-F-8785C shaping filters, seeded) for Monte-Carlo studies.
 //!
 //! All velocities are inertial North-East-Up components (m/s), the velocity of the air mass.
@@ -21,7 +21,7 @@ pub enum WindModel {
     None,
     /// Constant air velocity (m/s, NEU).
     Constant { velocity: [f64; 3] },
-    /// Discrete "1 - cosine" gust (SPEC §3): `V(t) = vmax/2 (1 - cos(2 pi (t - t0)/d))` along
+    /// Discrete "1 - cosine" gust (docs/design.md §3): `V(t) = vmax/2 (1 - cos(2 pi (t - t0)/d))` along
     /// `direction` (normalised internally) for `t0 <= t <= t0 + d`, zero outside.
     Gust {
         direction: [f64; 3],
@@ -93,7 +93,7 @@ impl WindKind {
 }
 
 impl WindModel {
-    /// SPEC §3 scenario-2 default: from the north-east (air moving toward `-(1, 1, 0)/sqrt 2`),
+    /// docs/design.md §3 scenario-2 default: from the north-east (air moving toward `-(1, 1, 0)/sqrt 2`),
     /// `vmax = 25 km/h`, `t0 = 1 s`, `d = 8 s`, so the peak is at `t = 5 s`.
     pub fn paper_gust() -> Self {
         use quad_model::paper::gust;
@@ -137,7 +137,7 @@ impl WindModel {
     /// Light turbulence for Monte-Carlo runs, from [`Self::dryden_low_altitude`] at 6 m
     /// altitude with `W20 = 5 m/s`: `sigma_w = 0.5 m/s`, `sigma_u = sigma_v = 0.965 m/s`,
     /// `L_w = 6 m`, `L_u = L_v = 43.1 m`; convected at `V = 5 m/s` (the W20 speed), zero mean
-    /// (turbulence only; add a mean with the `mean` field), sampled at 0.01 s (the SPEC §7
+    /// (turbulence only; add a mean with the `mean` field), sampled at 0.01 s (the docs/design.md §7
     /// communication step).
     pub fn dryden_light(seed: u64) -> Self {
         Self::dryden_low_altitude(6.0, 5.0, [0.0; 3], 5.0, seed, 0.01)

@@ -1,4 +1,4 @@
-//! Plant-level claims (SPEC §2): hover, torque-free rigid body, clamp, determinism,
+//! Plant-level claims (docs/design.md §2): hover, torque-free rigid body, clamp, determinism,
 //! save/load, and input validation.
 
 use quad_model::kinematics::{mat_vec, rotation};

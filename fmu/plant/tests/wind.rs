@@ -1,4 +1,4 @@
-//! Wind claims (SPEC §3): the scenario-2 gust and Dryden turbulence.
+//! Wind claims (docs/design.md §3): the scenario-2 gust and Dryden turbulence.
 
 use quad_plant::{Wind, WindModel};
 

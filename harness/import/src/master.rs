@@ -1,5 +1,5 @@
 //! The fixed-step co-simulation master: couples the FMUs of a [`System`] through the FMI 2.0 C
-//! API (FMI.md, "Harness side"), Gauss-Seidel (default) or Jacobi.
+//! API (docs/fmi.md §16), Gauss-Seidel (default) or Jacobi.
 //!
 //! # Algorithm
 //! The grid is `t_k = start + k h` (by multiplication, so no drift), `k = 0..N-1`, `N` steps.

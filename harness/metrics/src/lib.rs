@@ -1,4 +1,4 @@
-//! Metrics of one closed-loop run (SPEC §7), computed from recorded signals only. The
+//! Metrics of one closed-loop run (docs/design.md §7), computed from recorded signals only. The
 //! in-process study, the harness (through the FMUs) and the Python scripts all use these
 //! definitions, so their figures agree to rounding.
 //!
@@ -57,7 +57,7 @@ pub struct Violations {
     /// Samples breaking any bound.
     pub samples: usize,
     pub worst: f64,
-    /// Per bound, by name (`"T"`, `"dT"`, `"phi*"`, ...), for the per-constraint report of SPEC §7.
+    /// Per bound, by name (`"T"`, `"dT"`, `"phi*"`, ...), for the per-constraint report of docs/design.md §7.
     pub per_bound: Vec<(String, BoundCheck)>,
 }
 

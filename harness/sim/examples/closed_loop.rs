@@ -1,4 +1,4 @@
-//! In-process closed-loop study (SPEC §7): every scenario x controller for a tuning, as a table
+//! In-process closed-loop study (docs/design.md §7): every scenario x controller for a tuning, as a table
 //! beside the paper's Table 3 or as JSON lines.
 //!
 //! ```text
@@ -43,7 +43,7 @@ const VARIANTS: [Change; 5] = [
 ];
 
 #[derive(Parser, Debug)]
-#[command(about = "Closed-loop study of the two-layer MPC and the baselines (SPEC §7)")]
+#[command(about = "Closed-loop study of the two-layer MPC and the baselines (docs/design.md §7)")]
 struct Args {
     /// One JSON object per line instead of the table.
     #[arg(long)]
@@ -290,7 +290,7 @@ fn print_table(results: &[RunResult], tuning: &str) {
             note
         );
     }
-    // Per constraint (SPEC §7): which printed Table 1 bounds each run breaks, on how many
+    // Per constraint (docs/design.md §7): which printed Table 1 bounds each run breaks, on how many
     // samples, and the worst relative excess.
     println!("printed Table 1 bounds broken: samples (worst relative excess |v|/bound - 1)");
     for r in results {

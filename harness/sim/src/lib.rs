@@ -1,11 +1,11 @@
-//! In-process closed-loop study (SPEC §7): the truth plant of `quad-plant` and a controller of
+//! In-process closed-loop study (docs/design.md §7): the truth plant of `quad-plant` and a controller of
 //! `quad-controller`, with no FMI in between. The harness runs the same scenarios through the FMUs.
 //!
 //! Protocol: 10 s at `dt = 0.01 s`, start at rest at the first waypoint (zero velocity, angles
 //! and rates), the controller's previous inputs at hover. At `t_k = k dt`, `k = 0..1000`: read
 //! the plant state, `controller.step(t_k, state)`, record the sample, then advance the plant over
 //! `[t_k, t_k + dt]` with the command held and no external wind input. The controller's nominal
-//! model has the same parameters as the plant (SPEC §5: it knows the drag law, not the wind).
+//! model has the same parameters as the plant (docs/design.md §5: it knows the drag law, not the wind).
 //!
 //! A run that diverges (plant error, non-finite state or command, position error above
 //! `DIVERGED_ERR`) stops there and is marked `diverged`; its samples end at the last step the
@@ -34,7 +34,7 @@ pub const DIVERGED_ERR: f64 = quad_model::paper::study::DIVERGED_ERROR;
 pub enum Scenario {
     /// Drag, no wind.
     One,
-    /// Drag and the north-east 1-cos gust (SPEC §3).
+    /// Drag and the north-east 1-cos gust (docs/design.md §3).
     Two,
 }
 
@@ -69,7 +69,7 @@ pub fn bounds_of(tuning: &Tuning) -> Bounds {
     enforced_bounds(tuning)
 }
 
-/// ... and the printed Table 1 (counted separately, SPEC §6b).
+/// ... and the printed Table 1 (counted separately, docs/design.md §6b).
 pub fn paper_bounds() -> Bounds {
     enforced_bounds(&Tuning::paper())
 }
@@ -102,7 +102,7 @@ pub struct RunResult {
 }
 
 /// Runs `scenario` with a controller of `kind`, `tuning`, the bound-aware reference of the
-/// tuning (`build::reference_for`) and the SPEC §2 parameters for both plant and model.
+/// tuning (`build::reference_for`) and the docs/design.md §2 parameters for both plant and model.
 pub fn run(
     scenario: Scenario,
     kind: ControllerKind,
@@ -161,7 +161,7 @@ pub fn run_with_previous_thrust(
         quad_plant::plant::DEFAULT_MAX_STEP,
     )
     .map_err(|e| ControllerError::Config(format!("plant: {e}")))?;
-    // SPEC §7: at rest, previous inputs at hover. The vehicle was held by the plant's hover
+    // docs/design.md §7: at rest, previous inputs at hover. The vehicle was held by the plant's hover
     // thrust (the T_{-1} of the violation count); a controller whose model mass differs would
     // otherwise start from its own m g, 0.235 N off at -4.8 %, which the printed thrust rate
     // bound cannot recover (README, mass mismatch). With model == plant this changes nothing.

@@ -1,4 +1,4 @@
-//! Closed-loop behaviour of the PID and LQR baselines (SPEC §7-8) through the in-process study:
+//! Closed-loop behaviour of the PID and LQR baselines (docs/design.md §7-8) through the in-process study:
 //! both scenarios, both tunings. Release only (`cargo test --release`): a debug run of the 10 s
 //! scenarios is slow.
 
@@ -100,7 +100,7 @@ fn baselines_track_both_scenarios() {
     }
 }
 
-/// The `paper` tuning must run and be reported (SPEC §6b), whatever it does; the baselines
+/// The `paper` tuning must run and be reported (docs/design.md §6b), whatever it does; the baselines
 /// still keep every output inside the (tighter) printed bounds.
 #[test]
 #[cfg_attr(debug_assertions, ignore)]

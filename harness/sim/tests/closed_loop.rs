@@ -1,5 +1,5 @@
 //! Closed-loop acceptance of the two-layer MPC (issue item 10), through the in-process study
-//! (SPEC §7: from rest, 10 s, dt 0.01 s). Release only: `cargo test --release -p quad-controller`.
+//! (docs/design.md §7: from rest, 10 s, dt 0.01 s). Release only: `cargo test --release -p quad-controller`.
 
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
@@ -108,7 +108,7 @@ fn mpc_scenario2_stays_close() {
     );
 }
 
-/// The printed tuning must run (SPEC §6b) whatever it does: no crash, no NaN in what it
+/// The printed tuning must run (docs/design.md §6b) whatever it does: no crash, no NaN in what it
 /// outputs, and a clean end (to 10 s or a marked divergence). Figures are printed only.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
@@ -190,7 +190,7 @@ fn save_load_continues_bitwise() {
     }
 }
 
-/// SPEC §9b: the default tuning's reference is the bound-aware spline (its 26 control points
+/// docs/design.md §9b: the default tuning's reference is the bound-aware spline (its 26 control points
 /// are chosen so that the spline problem is feasible) and fits every enforced bound.
 #[test]
 fn default_reference_is_bound_aware_and_fits() {
@@ -321,8 +321,8 @@ fn mpc_recovers_from_an_initial_offset() {
     }
 }
 
-/// Model-mass mismatch (README, "Model mismatch"): the plant at SPEC §2, the controller's model
-/// mass at -4.8 % and +4.8 %. Started, as SPEC §7 says, at rest with the previous thrust at the
+/// Model-mass mismatch (README, "Model mismatch"): the plant at docs/design.md §2, the controller's model
+/// mass at -4.8 % and +4.8 %. Started, as docs/design.md §7 says, at rest with the previous thrust at the
 /// hover that held the vehicle (the plant's `m g`, `quad_sim::run_with`), `mpc_dob` stays offset-free
 /// in both scenarios (measured: 0.023 / 0.016 in scenario 1, 0.055 / 0.047 in scenario 2). With
 /// the model's own `m g` as previous thrust it was 14.1 / 5.2 in scenario 1, and no controller

@@ -1,8 +1,8 @@
-//! LQR baseline (SPEC §8): infinite-horizon discrete LQR on the same linear models as the two
+//! LQR baseline (docs/design.md §8): infinite-horizon discrete LQR on the same linear models as the two
 //! MPC layers, with the same `Qx`, `Qu`, outputs saturated like the PID's (see the
 //! [module docs](super)).
 //!
-//! **Outer** (attitude layer's model, SPEC §5): `x = [xi; xi_dot]`, `u = [T, phi, theta]`,
+//! **Outer** (attitude layer's model, docs/design.md §5): `x = [xi; xi_dot]`, `u = [T, phi, theta]`,
 //! `m xi_ddot = -m g e3 + T R(phi, theta, psi) e3 + F_drag(xi_dot)`, linearised at hover
 //! (`T = m g`, `phi = theta = 0`, `xi_dot = 0`, `psi = psi_ref` at the reference start):
 //!
@@ -14,7 +14,7 @@
 //! `u_ref = (T_ref, phi_ref, theta_ref)` and `x_ref = [xi_ref; xi_dot_ref]` of the flat
 //! reference.
 //!
-//! **Inner** (torque layer's model, SPEC §6 eq. 14), per axis: `[eta; eta_dot](k+1) =
+//! **Inner** (torque layer's model, docs/design.md §6 eq. 14), per axis: `[eta; eta_dot](k+1) =
 //! [[1, dt], [0, 1]] [eta; eta_dot](k) + [0; dt] tau'(k)`, `Q = diag(Qx_i, Qx_{3+i})`,
 //! `R = Qu_i`. Law: `tau'_i = eta_ddot_ref,i - K_i ([eta_i; eta_dot_i] - [eta_d,i;
 //! eta_dot_ref,i])` with `eta_d = [phi_cmd, theta_cmd, psi_ref]`, the outer stage's saturated
@@ -30,7 +30,7 @@
 //!   (`(276.2, 26.49)` for psi), poles `-12.1 ± 10.6j` (16 rad/s).
 //!
 //! The outer loop is fast because `Qx = 150` against `Qu = 5` prices one centimetre of error
-//! like three degrees of tilt. That is the MPC's own weighting; the LQR keeps it (SPEC §8: same
+//! like three degrees of tilt. That is the MPC's own weighting; the LQR keeps it (docs/design.md §8: same
 //! weights) and lets the bounds clip it.
 //!
 //! **What that costs (measured, `tests/baselines.rs`).** Started on the bound-aware reference,
@@ -71,7 +71,7 @@ pub struct LqrGains {
     pub spectral_radius: [f64; 4],
 }
 
-/// Discrete LQR baseline (SPEC §8).
+/// Discrete LQR baseline (docs/design.md §8).
 #[derive(Clone, Debug)]
 pub struct Lqr {
     model: QuadParams,
@@ -143,7 +143,7 @@ impl Lqr {
             }
         }
 
-        // SPEC §6 eq. 14: the torque layer's Euler model of the double integrator.
+        // docs/design.md §6 eq. 14: the torque layer's Euler model of the double integrator.
         let ai = DMatrix::from_row_slice(2, 2, &[1.0, dt, 0.0, 1.0]);
         let bi = DMatrix::from_row_slice(2, 1, &[0.0, dt]);
         let tq = &tuning.torque;

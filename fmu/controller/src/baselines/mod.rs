@@ -1,4 +1,4 @@
-//! Baselines of SPEC §8: a cascaded PID and an LQR, on the same plant, reference and actuator
+//! Baselines of docs/design.md §8: a cascaded PID and an LQR, on the same plant, reference and actuator
 //! limits as the two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
 //!
 //! Both have the MPC's two-stage structure:
@@ -7,9 +7,9 @@
 //!    bounds of the tuning: `T in [t_min, t_max]`, `|T(k) - T(k-1)| <= dt_max`,
 //!    `|phi_d|, |theta_d| <= angle_max`, per-step change `<= dangle_max`.
 //!    The rate bounds are taken against the previous *applied* (saturated) value, starting from
-//!    hover `(m g, 0, 0)` (SPEC §7).
+//!    hover `(m g, 0, 0)` (docs/design.md §7).
 //! 2. **Inner (attitude) stage** → `tau'` with `eta_d = [phi_d, theta_d, psi_ref]` and the flat
-//!    `eta_dot_ref`, `eta_ddot_ref` (SPEC §6: flat `eta_dot_ref`), saturated to the *torque
+//!    `eta_dot_ref`, `eta_ddot_ref` (docs/design.md §6: flat `eta_dot_ref`), saturated to the *torque
 //!    layer's* hard input bounds `|tau'| <= taup_max`, per-step change `<= dtaup_max` (from
 //!    `tau' = 0`), then `tau = M(eta) tau' + V(eta, eta_dot)` (CTC, eq. 11).
 //!
@@ -31,7 +31,7 @@
 //!
 //! Why these numbers. The bounds, not the plant, set them: the torque layer's
 //! `|tau'| <= 17 deg/s^2` is the attitude loop's whole authority, and the flat `eta_ddot_ref`
-//! already uses most of it (SPEC §9b).
+//! already uses most of it (docs/design.md §9b).
 //! - **Attitude `omega_a = 5 rad/s`.** `Kp = 25` reaches the `tau'` bound at an angle error of
 //!   0.68 degree. A stiffer loop saturates at smaller errors and then acts like a late-switching
 //!   bang-bang controller: the angle overshoots its command by several degrees, and the position
@@ -82,7 +82,7 @@
 //! Both baselines run, keep every output bound, and lose the trajectory in both scenarios
 //! (measured: PID IAE 114 / 121, max error 62 / 68 m; LQR IAE 335 / 316, max error 95 m). The
 //! printed `tau'` rate bound, 0.1 deg/s^2 per step, lets the angular acceleration change only
-//! 10 deg/s^2 per second, a quarter of what the flat reference itself needs (SPEC §9b), so no
+//! 10 deg/s^2 per second, a quarter of what the flat reference itself needs (docs/design.md §9b), so no
 //! linear loop through it keeps the attitude on its command; the measured angles leave the
 //! torque layer's 10 degree bound at most samples.
 //!
@@ -178,7 +178,7 @@ pub(crate) struct Held {
 pub(crate) const HELD_LEN: usize = 6;
 
 impl Held {
-    /// Rest/hover (SPEC §7): `T = m g`, angles and `tau'` zero.
+    /// Rest/hover (docs/design.md §7): `T = m g`, angles and `tau'` zero.
     pub(crate) fn hover(model: &QuadParams) -> Self {
         Self {
             thrust: model.hover_thrust(),
@@ -417,14 +417,14 @@ pub(crate) mod test_support {
     use quad_model::{QuadParams, State, Wrench};
     use std::sync::Arc;
 
-    /// The SPEC §4 reference without derivative limits (the unit tests do not depend on the
+    /// The docs/design.md §4 reference without derivative limits (the unit tests do not depend on the
     /// bound-aware spline design).
     pub fn reference(tuning: &Tuning, model: &QuadParams) -> Arc<Reference> {
         let cfg = ReferenceConfig {
             n_ctrl: tuning.n_ctrl,
             ..ReferenceConfig::default()
         };
-        Arc::new(Reference::new(&cfg, model).expect("SPEC §4 reference"))
+        Arc::new(Reference::new(&cfg, model).expect("docs/design.md §4 reference"))
     }
 
     /// What the unit tests fly: the nominal equations of motion of `quad-model` with the rotor

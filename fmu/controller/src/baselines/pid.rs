@@ -1,11 +1,11 @@
-//! Cascaded PID baseline (SPEC §8), see the [module docs](super) for the structure and gains.
+//! Cascaded PID baseline (docs/design.md §8), see the [module docs](super) for the structure and gains.
 //!
 //! Position loop, per inertial axis `i`, with `e = xi_ref - xi`, `e_dot = xi_dot_ref - xi_dot`:
 //!
 //! `a_d,i = acc_ref,i + Kp e_i + Kd e_dot,i + Ki I_i`,  `I_i = sum e_i dt` (anti-windup below),
 //!
 //! mapped to `(T, phi_d, theta_d)` by the flat map `flat_thrust_angles(model, a_d, xi_dot,
-//! psi_ref, 0)` (SPEC §4): `a = a_d + g e3 - F_drag(xi_dot)/m`, so the nominal drag at the
+//! psi_ref, 0)` (docs/design.md §4): `a = a_d + g e3 - F_drag(xi_dot)/m`, so the nominal drag at the
 //! *measured* velocity is cancelled and the position error obeys `e_ddot = -(Kp e + Kd e_dot +
 //! Ki I) + (unmodelled force)/m` while the attitude follows. With `e_ddot + Kd e_dot + Kp e +
 //! Ki ∫e = 0` the characteristic polynomial `s^3 + Kd s^2 + Kp s + Ki` is placed at
@@ -102,7 +102,7 @@ impl Default for PidGains {
 /// Length of a saved PID state: the held outputs and the three integrators.
 const SAVE_LEN: usize = HELD_LEN + 3;
 
-/// Cascaded PID with reference feed-forward (SPEC §8).
+/// Cascaded PID with reference feed-forward (docs/design.md §8).
 #[derive(Clone, Debug)]
 pub struct Pid {
     model: QuadParams,

@@ -1,14 +1,14 @@
-//! Top layer: MPC attitude controller (SPEC §5, paper 3.1, eq. 4-9).
+//! Top layer: MPC attitude controller (docs/design.md §5, paper 3.1, eq. 4-9).
 //!
 //! Model: `xi_ddot = (T/m) R(phi, theta, psi) e3 - g e3 + F_drag(xi_dot)/m + d`, with the
 //! controller's nominal drag, no wind, and `d` the observer's estimate (zero for `mpc`). It is
 //! linearised at every predicted sample `j = 0..Np-1` at the reference point `(x_j, u_j, psi_j)`
 //! (time-varying along the horizon). `psi_j` is the measured yaw shifted by the reference's yaw
-//! change over the horizon (SPEC §5: psi is taken from the measurement, it is no decision variable).
+//! change over the horizon (docs/design.md §5: psi is taken from the measurement, it is no decision variable).
 //!
 //! Per inertial axis `i` the linearised model is `xi_ddot_i = D_i v_i + w_i` with `D_i` the drag
 //! slope and `w_i = (B_j u)_i + c_i` (`c` the affine residue), constant over a step. It is
-//! discretised exactly (zero-order hold; SPEC §9 found Euler about 20 % worse):
+//! discretised exactly (zero-order hold; docs/design.md §9 found Euler about 20 % worse):
 //! `v+ = e v + dt phi1 w`, `p+ = p + dt phi1 v + dt^2 phi2 w` with `e = exp(D dt)`,
 //! `phi1 = (e - 1)/(D dt)`, `phi2 = (e - 1 - D dt)/(D dt)^2`.
 //!
@@ -246,7 +246,7 @@ impl AttitudeMpc {
         // Linearisation points and discretisation along the horizon.
         for (s, r) in refs.iter().enumerate().take(n) {
             let psi = psi_meas + (r.eta[2] - psi0_ref);
-            // Input reference through the flat map of a_ref - d_hat (SPEC §9: the target
+            // Input reference through the flat map of a_ref - d_hat (docs/design.md §9: the target
             // correction is what makes the estimate useful); d_hat = 0 gives the flat input.
             let (t_ref, phi_ref, theta_ref) =
                 flat_thrust_angles(&self.model, r.acc, r.vel, psi, d_hat);

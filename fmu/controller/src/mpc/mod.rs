@@ -1,8 +1,8 @@
-//! The two-layer controller of the paper (SPEC §5-6): the attitude MPC plans `[T, phi*, theta*]`
+//! The two-layer controller of the paper (docs/design.md §5-6): the attitude MPC plans `[T, phi*, theta*]`
 //! over its horizon and applies `T*(k)`; the CTC-MPC torque layer tracks the planned angles and
 //! applies `tau = M(eta) tau'(k) + V(eta, eta_dot)` (eq. 11) with the measured `eta, eta_dot`.
 //! `mpc_dob` adds a disturbance observer whose estimate enters the attitude model and re-targets
-//! its input reference (SPEC §9).
+//! its input reference (docs/design.md §9).
 //!
 //! Everything a step needs is allocated at construction; `step` does not touch the heap apart
 //! from what Clarabel's `solve` does internally (see `tests/no_alloc.rs` and the README).

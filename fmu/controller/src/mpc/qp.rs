@@ -2,7 +2,7 @@
 //! solver settings, and a solve that reports status, iterations and wall time.
 //!
 //! Every QP here is built once per controller with a sparsity pattern that never changes; each
-//! step only overwrites values through `update_P` / `update_q` / `update_b` (NOTES.md: presolve
+//! step only overwrites values through `update_P` / `update_q` / `update_b` (docs/notes.md §2: presolve
 //! off, structural zeros kept), so no symbolic factorisation happens after construction.
 
 use crate::controller::{ControllerError, LayerStats, SolveStatus};
@@ -14,7 +14,7 @@ use std::time::Instant;
 
 /// Solver settings of both layers. Presolve and zero dropping off so the data can be updated in
 /// place. Tolerances 1e-8 (Clarabel's defaults; 1e-7 saved under 5 % and moved the IAE in the
-/// third digit): the applied inputs are clipped into their bounds afterwards anyway (SPEC §9b).
+/// third digit): the applied inputs are clipped into their bounds afterwards anyway (docs/design.md §9b).
 /// Iterative refinement off: it cost about 30 % of the solve time (measured on both layers) and
 /// changed neither the iteration counts nor the closed-loop figures. Equilibration on: without it
 /// the torque layer needs about 30 % more iterations.

@@ -1,4 +1,4 @@
-//! Lower layer: CTC-MPC torque controller (SPEC §6, paper 3.2, eq. 10-15).
+//! Lower layer: CTC-MPC torque controller (docs/design.md §6, paper 3.2, eq. 10-15).
 //!
 //! After the computed torque (eq. 11) each axis is a double integrator `eta_ddot = tau'`, so the
 //! layer is three decoupled QPs, one per axis, each with horizon `Np`. Discretisation: exact ZOH,
@@ -6,10 +6,10 @@
 //! paper's Euler form (eq. 14, `eta+ = eta + dt eta_dot`), which ignores the effect of `tau'(k)`
 //! on `eta(k+1)`; the ZOH form is what the plant does under a held `tau'`.
 //!
-//! Index alignment ("same", SPEC §9): the predicted `eta(k+s)`, `s = 1..Np`, tracks the attitude
+//! Index alignment ("same", docs/design.md §9): the predicted `eta(k+s)`, `s = 1..Np`, tracks the attitude
 //! layer's planned `phi*(k+s)`, `theta*(k+s)` (its input applied over `[t_{k+s}, t_{k+s+1}]`),
 //! which is why the attitude horizon must be at least `Np + 1`. The yaw tracks the flat
-//! `psi_ref(t_{k+s})`. The `eta_dot(k+s)` reference is the flat `eta_dot_ref(t_{k+s})` (SPEC §9:
+//! `psi_ref(t_{k+s})`. The `eta_dot(k+s)` reference is the flat `eta_dot_ref(t_{k+s})` (docs/design.md §9:
 //! differences of `phi*` diverged) and the `tau'(k+s)` reference, `s = 0..Np-1`, the flat
 //! `eta_ddot_ref(t_{k+s})`.
 //!

@@ -1,5 +1,5 @@
 //! Clamped B-spline basis (Piegl & Tiller, "The NURBS Book", algorithms A2.1 and A2.3) and
-//! Gauss-Legendre rules, used offline to build the spline problem of SPEC §4.
+//! Gauss-Legendre rules, used offline to build the spline problem of docs/design.md §4.
 
 /// A clamped knot vector of degree `p` for `n` control points.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,6 +1,6 @@
-//! The spline problem of SPEC §4: minimise the integral of the squared snap over the control
+//! The spline problem of docs/design.md §4: minimise the integral of the squared snap over the control
 //! points subject to the waypoints and the rest conditions, optionally with bounds on a dense
-//! time grid (SPEC §9b, bound-aware design).
+//! time grid (docs/design.md §9b, bound-aware design).
 //!
 //! The equalities are eliminated exactly: per axis `c = c0 + Z y` with `c0` their
 //! minimum-norm solution and `Z` an orthonormal basis of their null space (SVD; the same `Z`

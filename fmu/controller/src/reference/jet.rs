@@ -1,5 +1,5 @@
 //! Second-order jets in time: a value with its first and second time derivatives, propagated
-//! exactly through the flatness map (SPEC §4: `eta_dot_ref`, `eta_ddot_ref` "exactly, for
+//! exactly through the flatness map (docs/design.md §4: `eta_dot_ref`, `eta_ddot_ref` "exactly, for
 //! example with a second-order dual-number/jet type").
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -65,7 +65,7 @@ impl Jet {
         }
     }
 
-    /// The per-axis quadratic drag law `-k |v| v` of SPEC §2 applied to a velocity jet. Its
+    /// The per-axis quadratic drag law `-k |v| v` of docs/design.md §2 applied to a velocity jet. Its
     /// second derivative jumps where `v` changes sign (`|v| v` is only C^1 there).
     pub fn drag(self, k: f64) -> Self {
         let v = self.v;

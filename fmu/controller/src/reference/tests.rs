@@ -300,7 +300,7 @@ fn snap_cost_is_the_integral_of_the_squared_snap() {
     assert!(p.snap_cost() < bound_aware().snap_cost());
 }
 
-/// SPEC §9b measured the plain, fully resting min-snap reference with an independent Python
+/// docs/design.md §9b measured the plain, fully resting min-snap reference with an independent Python
 /// prototype (16 / 18 / 20 control points). The same figures, to their printed rounding.
 #[test]
 fn plain_reference_needs_what_spec_9b_measured() {

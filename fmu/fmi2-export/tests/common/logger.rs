@@ -17,34 +17,41 @@ pub struct Record {
 }
 
 /// The component environment: one per instance, so the records also show that the FMU passes
-/// back the right `componentEnvironment`.
-#[derive(Default)]
+/// back the right `componentEnvironment`. `repr(C)` with the sink first, where the logger shim
+/// of `fmi2-sys` reads it.
+#[repr(C)]
 pub struct Env {
+    head: fmi2_sys::LogEnvHead,
     pub records: Mutex<Vec<Record>>,
     /// Set if the FMU ever called the logger with a format other than "%s".
     pub bad_format: Mutex<Option<String>>,
 }
 
-/// The logger, written with fixed arity: stable Rust cannot define a C-variadic function. The
-/// FMU always calls it with exactly one variadic argument, a `char*`. On the System V x86-64,
-/// AArch64 Linux and Win64 calling conventions a variadic caller passes its leading integer and
-/// pointer arguments, the variadic ones included, in the same registers as a fixed-arity call
-/// (the caller only also sets %al on x86-64, which a fixed-arity callee ignores), so this
-/// definition receives them intact. (Not so on Apple AArch64, where variadic arguments go on the
-/// stack; the project targets Linux and Windows.)
-extern "C" fn record_logger(
+impl Default for Env {
+    fn default() -> Self {
+        Env {
+            head: fmi2_sys::LogEnvHead { sink: record_sink },
+            records: Mutex::new(Vec::new()),
+            bad_format: Mutex::new(None),
+        }
+    }
+}
+
+/// The sink of the C logger shim (`fmi2_sys::fmi2sys_logger`): the formatted text and the raw
+/// format the FMU passed.
+unsafe extern "C" fn record_sink(
     env: *mut c_void,
     instance: *const c_char,
     status: c_int,
     category: *const c_char,
     format: *const c_char,
-    arg: *const c_char,
+    text: *const c_char,
 ) {
     let s = |p: *const c_char| {
         if p.is_null() {
             "<NULL>".to_string()
         } else {
-            // SAFETY: the FMU passes NUL-terminated strings.
+            // SAFETY: the shim passes NUL-terminated strings valid for the call.
             unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
         }
     };
@@ -58,24 +65,13 @@ extern "C" fn record_logger(
         instance: s(instance),
         status,
         category: s(category),
-        message: if format == "%s" { s(arg) } else { format },
+        message: s(text),
     });
 }
 
 pub fn callbacks(env: &Env) -> Fmi2CallbackFunctions {
-    type Fixed = extern "C" fn(
-        *mut c_void,
-        *const c_char,
-        c_int,
-        *const c_char,
-        *const c_char,
-        *const c_char,
-    );
-    // SAFETY: see `record_logger` on why the fixed-arity definition is called correctly.
-    let logger: Fmi2CallbackLogger =
-        unsafe { std::mem::transmute::<Fixed, Fmi2CallbackLogger>(record_logger) };
     Fmi2CallbackFunctions {
-        logger: Some(logger),
+        logger: Some(fmi2_sys::fmi2sys_logger),
         allocate_memory: None,
         free_memory: None,
         step_finished: None,

@@ -5,7 +5,8 @@ use std::f64::consts::PI;
 use std::sync::OnceLock;
 
 use fmi2_export::{
-    BaseUnit, Declaration, DeclarationBuilder, InstanceContext, Logger, Model, StepError,
+    BaseUnit, Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError,
+    StepError,
 };
 
 pub const METHOD_EXACT: i32 = 1;
@@ -201,7 +202,7 @@ impl Model for Dahlquist {
         "<p id=\"usage\">Set <code>k</code>, step, read <code>x</code>.</p>"
     }
 
-    fn new(ctx: &InstanceContext<'_>) -> Result<Self, String> {
+    fn new(ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         ctx.logger.debug("logModel", "creating Dahlquist");
         Ok(Dahlquist {
             // Overwritten by the start values.
@@ -223,9 +224,9 @@ impl Model for Dahlquist {
         })
     }
 
-    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String> {
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
         if self.k < 0.0 {
-            return Err(format!("parameter 'k' = {} must be >= 0", self.k));
+            return Err(ModelError::invalid("k", self.k, "must be >= 0"));
         }
         self.x = self.x0;
         log.debug("logModel", "initialized");
@@ -257,7 +258,7 @@ impl Model for Dahlquist {
         Ok(())
     }
 
-    fn save_state(&self) -> Result<Vec<u8>, String> {
+    fn save_state(&self) -> Result<Vec<u8>, ModelError> {
         let mut b = vec![1u8]; // the model's own format version
         for v in [self.k, self.x0, self.gain, self.u, self.u_bounded, self.x] {
             b.extend_from_slice(&v.to_le_bytes());
@@ -271,13 +272,13 @@ impl Model for Dahlquist {
         Ok(b)
     }
 
-    fn load_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let bad = || "Dahlquist state: truncated or malformed".to_string();
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), ModelError> {
+        let bad = || ModelError::State("Dahlquist state: truncated or malformed".to_string());
         if bytes.first() != Some(&1) {
-            return Err("Dahlquist state: unknown version".into());
+            return Err(ModelError::State("Dahlquist state: unknown version".into()));
         }
         let mut pos = 1;
-        let mut take = |n: usize| -> Result<&[u8], String> {
+        let mut take = |n: usize| -> Result<&[u8], ModelError> {
             let s = bytes.get(pos..pos + n).ok_or_else(bad)?;
             pos += n;
             Ok(s)
