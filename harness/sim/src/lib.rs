@@ -6,6 +6,9 @@
 //! the plant state, `controller.step(t_k, state)`, record the sample, then advance the plant over
 //! `[t_k, t_k + dt]` with the command held and no external wind input. The controller's nominal
 //! model has the same parameters as the plant (docs/design.md §5: it knows the drag law, not the wind).
+//! [`run_with_options`] also starts off the reference (`RunOptions::offset`) or delays the
+//! plant's input by whole samples as a Jacobi master does (`RunOptions::plant_delay`,
+//! `docs/design.md §7` otherwise unchanged).
 //!
 //! A run that diverges (plant error, non-finite state or command, position error above
 //! `DIVERGED_ERR`) stops there and is marked `diverged`; its samples end at the last step the
@@ -145,11 +148,68 @@ pub fn run_with_previous_thrust(
     reference: &Reference,
     previous_thrust: f64,
 ) -> Result<RunResult, ControllerError> {
+    let opts = RunOptions {
+        previous_thrust: Some(previous_thrust),
+        ..RunOptions::default()
+    };
+    run_with_options(scenario, ctrl, tuning, model, reference, &opts)
+}
+
+/// Largest master input delay [`run_with_options`] simulates (samples).
+pub const MAX_PLANT_DELAY: usize = 8;
+
+/// How a study run departs from the SPEC §7 protocol (the default departs in nothing).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunOptions {
+    /// Start at rest at the reference start plus this offset (m).
+    pub offset: [f64; 3],
+    /// The master's input delay `d` (samples, at most [`MAX_PLANT_DELAY`]): over
+    /// `[t_k, t_k + dt]` the plant applies the command the controller computed at `t_{k-d}`,
+    /// and before the first ones the hover command `(T_{-1}, 0)`. 0 is the Gauss-Seidel master
+    /// with the controller stepped first (`docs/fmu-interface.md`); 1 is a Jacobi master, which
+    /// steps both FMUs in parallel from the values exchanged at `t_k`, so the plant's input over
+    /// `[t_k, t_{k+1}]` is what the controller output at `t_{k-1}`. The recorded samples keep the
+    /// controller's outputs in the order it computed them, the order the plant applies them in.
+    pub plant_delay: usize,
+    /// The controller's thrust before the first step, `T_{-1}` (`Controller::set_previous_thrust`,
+    /// also the thrust of the hover command a delayed master applies first); `None`: the plant's
+    /// hover. The violation count takes the plant's hover as `T_{-1}` in any case.
+    pub previous_thrust: Option<f64>,
+}
+
+/// The general study run: `scenario` from rest at the reference start plus `opts.offset`, with
+/// the master's input delay `opts.plant_delay` (see [`RunOptions`]).
+pub fn run_with_options(
+    scenario: Scenario,
+    ctrl: &mut dyn Controller,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: &Reference,
+    opts: &RunOptions,
+) -> Result<RunResult, ControllerError> {
+    if opts.plant_delay > MAX_PLANT_DELAY {
+        return Err(ControllerError::Config(format!(
+            "plant delay {} samples is more than {MAX_PLANT_DELAY}",
+            opts.plant_delay
+        )));
+    }
+    if !opts.offset.iter().all(|v| v.is_finite()) {
+        return Err(ControllerError::Config(format!(
+            "initial offset {:?} m is not finite",
+            opts.offset
+        )));
+    }
+    let previous_thrust = opts.previous_thrust.unwrap_or_else(|| model.hover_thrust());
     let dt = tuning.dt;
     let n_steps = (DURATION / dt).round() as usize;
     let r0 = reference.sample(0.0);
     let initial = State {
-        pos: r0.pos,
+        // Without an offset exactly the SPEC §7 start (no `-0.0 + 0.0` sign change).
+        pos: if opts.offset == [0.0; 3] {
+            r0.pos
+        } else {
+            std::array::from_fn(|i| r0.pos[i] + opts.offset[i])
+        },
         vel: [0.0; 3],
         eta: [0.0; 3],
         omega: [0.0; 3],
@@ -166,6 +226,13 @@ pub fn run_with_previous_thrust(
     // otherwise start from its own m g, 0.235 N off at -4.8 %, which the printed thrust rate
     // bound cannot recover (README, mass mismatch). With model == plant this changes nothing.
     ctrl.set_previous_thrust(previous_thrust);
+    // Commands computed but not yet applied by a delayed master, oldest first: at rest the
+    // vehicle was held by the hover command.
+    let hover_cmd = Wrench {
+        thrust: previous_thrust,
+        tau: [0.0; 3],
+    };
+    let mut in_flight = [hover_cmd; MAX_PLANT_DELAY + 1];
     let mut samples = Vec::with_capacity(n_steps);
     let mut rows = Vec::with_capacity(n_steps);
     let mut diverged = None;
@@ -213,7 +280,12 @@ pub fn run_with_previous_thrust(
             diag,
             wind: [0.0; 3],
         };
-        match plant.step(&cmd, [0.0; 3], dt) {
+        // The command the plant applies now: u_{k-d} (with d = 0, the one just computed).
+        let d = opts.plant_delay;
+        in_flight[d] = cmd;
+        let applied = in_flight[0];
+        in_flight.copy_within(1..=d, 0);
+        match plant.step(&applied, [0.0; 3], dt) {
             Ok(applied) => {
                 row.wind = applied.wind;
                 rows.push(row);
