@@ -3,6 +3,7 @@
 
 use crate::baselines::lqr::Lqr;
 use crate::baselines::pid::Pid;
+use crate::baselines::se3::Se3;
 use crate::controller::{Controller, ControllerError, ControllerKind};
 use crate::mpc::TwoLayerMpc;
 use crate::reference::{DerivativeLimits, Reference, ReferenceConfig, ReferenceError};
@@ -25,6 +26,7 @@ pub fn build_controller(
         ControllerKind::MpcDob => Box::new(TwoLayerMpc::new(tuning, model, reference, true)?),
         ControllerKind::Pid => Box::new(Pid::new(tuning, model, reference)?),
         ControllerKind::Lqr => Box::new(Lqr::new(tuning, model, reference)?),
+        ControllerKind::Se3 => Box::new(Se3::new(tuning, model, reference)?),
     })
 }
 

@@ -11,10 +11,12 @@ pub enum ControllerKind {
     MpcDob,
     Pid,
     Lqr,
+    /// Geometric tracking on SE(3) (Lee, Leok, McClamroch 2010), `baselines::se3`.
+    Se3,
 }
 
 impl ControllerKind {
-    pub const ALL: [ControllerKind; 4] = [Self::Mpc, Self::MpcDob, Self::Pid, Self::Lqr];
+    pub const ALL: [ControllerKind; 5] = [Self::Mpc, Self::MpcDob, Self::Pid, Self::Lqr, Self::Se3];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -22,6 +24,7 @@ impl ControllerKind {
             Self::MpcDob => "mpc_dob",
             Self::Pid => "pid",
             Self::Lqr => "lqr",
+            Self::Se3 => "se3",
         }
     }
 

@@ -1,7 +1,7 @@
 //! Two-layer optimisation-based quadcopter controller (Nguyen, Prodan, Lefèvre), restated in
 //! `docs/design.md`: an offline flat B-spline reference (§4), an attitude MPC on the linearised
 //! translation dynamics (§5), a CTC-MPC torque layer (§6), an offset-free variant with a
-//! disturbance observer, and PID / LQR baselines (§8). This crate knows nothing of FMI.
+//! disturbance observer, and PID / LQR / geometric SE(3) baselines (§8). This crate knows nothing of FMI.
 
 pub mod baselines;
 pub mod build;
@@ -12,7 +12,7 @@ pub mod reference;
 pub mod riccati;
 pub mod tuning;
 
-pub use baselines::{Lqr, Pid, PidGains};
+pub use baselines::{Lqr, Pid, PidGains, Se3, Se3Gains};
 pub use controller::{
     Controller, ControllerError, ControllerKind, Diagnostics, LayerStats, SolveStatus,
 };
