@@ -99,7 +99,11 @@ fn mpc_step_allocates_only_inside_clarabel() {
 
 #[test]
 fn baseline_steps_do_not_allocate() {
-    for kind in [ControllerKind::Pid, ControllerKind::Lqr] {
+    for kind in [
+        ControllerKind::Pid,
+        ControllerKind::Lqr,
+        ControllerKind::Se3,
+    ] {
         let counts = per_step_allocations(kind, 200);
         for (k, &(a, f)) in counts.iter().enumerate() {
             assert_eq!(

@@ -1,7 +1,9 @@
-//! Baselines of docs/design.md §8: a cascaded PID and an LQR, on the same plant, reference and actuator
-//! limits as the two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
+//! Baselines of docs/design.md §8: a cascaded PID, an LQR and the geometric SE(3) tracking controller of
+//! Lee, Leok and McClamroch ([`se3`]), on the same plant, reference and actuator limits as the
+//! two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
 //!
-//! Both have the MPC's two-stage structure:
+//! All three have the MPC's two-stage structure (for SE(3), the inner stage's `tau'` is the
+//! `eta_ddot` its geometric torque implies, see [`se3`]):
 //!
 //! 1. **Outer (position) stage** → `(T, phi_d, theta_d)`, saturated to the *attitude layer's*
 //!    bounds of the tuning: `T in [t_min, t_max]`, `|T(k) - T(k-1)| <= dt_max`,
@@ -77,6 +79,56 @@
 //! Computed in [`lqr::Lqr::new`] from the DARE ([`crate::riccati`]) on the MPC layers' own
 //! linear models and weights; see [`lqr`] for the models and the resulting gains.
 //!
+//! # SE(3) gains ([`se3::Se3Gains::DEFAULT`])
+//!
+//! The PID's procedure (`docs/design.md §8`: same bounds; the gains by pole placement with
+//! bandwidth separation, then chosen on the same closed-loop measurements). Near the reference
+//! Lee's law linearises to a PD position loop around a PD attitude loop (`e_R` is the small-angle
+//! attitude error, `e_w` its rate), so the gains, per unit mass and inertia as in RotorPy, come
+//! from the poles of each loop alone:
+//!
+//! | loop | law | gains | poles of the loop alone |
+//! |---|---|---|---|
+//! | attitude (body roll, pitch, yaw) | `w_dot = -k_R e_R - k_w e_w` + feed-forward | `k_R = 36 s^-2`, `k_w = 15.6 s^-1` | `omega_a = 6 rad/s`, `zeta_a = 1.3` |
+//! | position (x, y, z) | `F_des/m = -k_x e_x - k_v e_v + acc_ref + g e3 - F_drag/m` | `k_x = 1.96 s^-2`, `k_v = 2.52 s^-1` | `omega = 1.4 rad/s`, `zeta = 0.9` |
+//!
+//! The candidates keep `omega_a >= 4 omega` (checked at compile time) and are measured as the
+//! PID's were: both scenarios from rest on the reference, and from rest at offsets `(d, -d,
+//! -d/2)` m in scenario 1 (max error after 7 s). The default is the fastest position loop that
+//! recovers from 0.3 m and 1 m with the PID's margins (below 5 cm and 10 cm after 7 s), with a
+//! margin in every direction of the grid (`omega` 1.3 to 1.5, `omega_a` 5.5 to 6.5, `zeta_a` 1.2
+//! to 1.4 all pass; `examples/se3_gains.rs` runs any pole set). The test `se3_gain_choice` in
+//! `tests/baselines.rs` prints this table:
+//!
+//! | `omega, zeta, omega_a, zeta_a` | cascade damping | scen. 1 IAE | scen. 2 IAE | scen. 2 max err | from 5 cm: IAE, enforced violations | max err after 7 s from d = 0.05 / 0.1 / 0.3 / 1 m |
+//! |---|---|---|---|---|---|---|
+//! | **1.4, 0.9, 6, 1.3 (default)** | **0.26** | **0.00456** | **0.790** | **0.250 m** | **0.105, 0** | **0.0007 / 0.0010 / 0.0032 / 0.040 m** |
+//! | 1.4, 0.9, 6, 1 | 0.35 | 0.00453 | 0.790 | 0.241 m | 0.102, 0 | 0.0006 / 0.0006 / 1.458 / 3.131 m |
+//! | 1, 0.9, 5, 1 | 0.44 | 0.00687 | 1.492 | 0.430 m | 0.139, 0 | 0.0011 / 0.0011 / 0.0022 / 0.0055 m |
+//! | 1.5, 0.9, 6, 1.2 | 0.26 | 0.00415 | 0.692 | 0.218 m | 0.099, 0 | 0.0006 / 0.0008 / 0.0030 / 0.087 m |
+//! | 2, 0.9, 8, 1 | 0.31 | 0.00268 | 0.393 | 0.124 m | 0.076, 0 | 0.0003 / 1.664 / 1.753 / 1.159 m |
+//! | RotorPy's gains (2.55, 0.78, 23.3, 1.0) | 0.82 | 0.00192 | 0.243 | 0.079 m | 21.3, 676 | 4.13 / 7.84 / 4.71 / 8.37 m |
+//! | 7.07, 0.7, 30, 0.9 | 0.41 | 0.00028 | 0.0317 | 0.011 m | 45.0, 779 | 9.18 / 7.69 / 6.89 / 6.04 m |
+//!
+//! What the table says:
+//! - **The bounds set the bandwidth, as for the PID.** A fast pair tracks the two scenarios far
+//!   better only because both start exactly on a reference designed to fit the bounds: at
+//!   7.07 rad/s (the outside measurement of this controller: IAE 0.00016 / 0.0314) nothing
+//!   saturates there. From 5 cm the position loop asks for 14 degrees of tilt at once; the tilt
+//!   is clipped to 5 degrees and 0.1 degree per step, `tau'` to 17 deg/s^2 (of which the flat
+//!   `eta_ddot_ref` already uses up to 14.6), the attitude lags its command by a second, and the
+//!   loop falls into a saturated oscillation of metres. The outputs stay inside every enforced
+//!   *output* bound (the clamp); the violations counted are the measured angles leaving the
+//!   torque layer's 10 degree bound. Without the clamp the same controller broke the `tau'` bounds
+//!   (113 samples in the outside measurement).
+//! - **Attitude damping above 1.** With `zeta_a = 1` the 0.3 m and 1 m offsets are lost at the
+//!   same bandwidths: the saturated attitude loop overshoots its clipped command, as the PID docs
+//!   describe; 1.2 to 1.4 keep it from doing so.
+//! - **No integral action** (Lee's law has none), so the gust of scenario 2 leaves an error of
+//!   about `d / k_x`: at the gust's peak its drag is 0.34 m/s^2 per horizontal axis, 0.17 m per
+//!   axis at `k_x = 1.96 s^-2`, 0.24 m in the plane (measured 0.25 m), close to the PID's 0.26 m
+//!   (which integrates, but at 1 rad/s).
+//!
 //! # Under the `paper` tuning
 //!
 //! Both baselines run, keep every output bound, and lose the trajectory in both scenarios
@@ -95,9 +147,11 @@
 
 pub mod lqr;
 pub mod pid;
+pub mod se3;
 
 pub use lqr::Lqr;
 pub use pid::{Pid, PidGains};
+pub use se3::{Se3, Se3Gains};
 
 use crate::controller::{ControllerError, Diagnostics, LayerStats};
 use crate::ctc::ctc_torque;
