@@ -39,16 +39,11 @@ CONTROLLER_FMU = "QuadController.fmu"
 PLANT_FMU = "Quadcopter.fmu"
 
 SCENARIOS = (1, 2)
-CONTROLLERS = ("mpc", "mpc_dob", "pid", "lqr")
+#: The controller FMU's `controller` items (a test checks them against its modelDescription).
+CONTROLLERS = ("mpc", "mpc_dob", "pid", "lqr", "se3")
 TUNINGS = ("default", "paper")
 #: Plant `wind_model` of each scenario (docs/design.md §7); the gust parameters' defaults are docs/design.md §3's.
 SCENARIO_WIND = {1: "none", 2: "gust"}
-#: Fallback enumeration codes (docs/fmu-interface.md), used only if the FMU declares no items.
-ENUM_CODES = {
-    "controller": {"mpc": 1, "mpc_dob": 2, "pid": 3, "lqr": 4},
-    "tuning": {"default": 1, "paper": 2},
-    "wind_model": {"none": 1, "constant": 2, "gust": 3, "dryden": 4},
-}
 
 MEASUREMENT = ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"]
 COMMAND = ["T", "tau_phi", "tau_theta", "tau_psi"]
@@ -185,9 +180,9 @@ def resolve_params(ctrl: Slave, plant: Slave, params: Mapping) -> list:
 
 def _enum(slave: Slave, name: str, item: str) -> int:
     var = slave.var(name)
-    if var.type == "Enumeration" and var.declaredType is not None and var.declaredType.items:
-        return parse_value(var, item)
-    return ENUM_CODES[name][item]
+    if var.type != "Enumeration" or var.declaredType is None or not var.declaredType.items:
+        raise CosimError(f"{slave.name}: {name!r} is not an enumeration with items")
+    return parse_value(var, item)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -390,7 +385,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", type=int, choices=SCENARIOS, help="default: both")
-    ap.add_argument("--controller", choices=CONTROLLERS, help="default: all four")
+    ap.add_argument("--controller", choices=CONTROLLERS, help="default: all")
     ap.add_argument("--tuning", choices=TUNINGS, default="default")
     ap.add_argument("--stop-time", type=float, default=10.0, help="s (default 10)")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",

@@ -1048,7 +1048,7 @@ fn controller_get_set_real_integer_enumeration() {
     }
     // Out of the declared range: refused, value kept.
     for (name, v, why) in [
-        ("controller", 5, "enumeration"),
+        ("controller", 6, "enumeration"),
         ("tuning", 0, "enumeration"),
         ("n_waypoints", 11, "max"),
         ("att_Np", 0, "min"),

@@ -29,7 +29,8 @@ use fmi2_import::master::{End, Master, Progress, RunOptions, RunStats, value_f64
 use fmi2_import::system::{Literal, System, VarRef};
 use fmi2_import::table::Table;
 
-pub const CONTROLLERS: [&str; 4] = ["mpc", "mpc_dob", "pid", "lqr"];
+/// The controller FMU's `controller` items, in order (a test checks them).
+pub const CONTROLLERS: [&str; 5] = ["mpc", "mpc_dob", "pid", "lqr", "se3"];
 pub const TUNINGS: [&str; 2] = ["default", "paper"];
 pub const SCENARIOS: [u32; 2] = [1, 2];
 /// Scenario length (s) and communication step = controller sample period (s), docs/design.md §7.

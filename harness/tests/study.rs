@@ -41,10 +41,11 @@ fn json_lines(stdout: &[u8], what: &str) -> Vec<serde_json::Map<String, Value>> 
             other => panic!("{what}: not a JSON object line: {l} ({other:?})"),
         })
         .collect();
+    let controllers = harness::study::CONTROLLERS.len();
     assert_eq!(
         lines.len(),
-        8,
-        "{what}: 2 scenarios x 4 controllers expected:\n{text}"
+        2 * controllers,
+        "{what}: 2 scenarios x {controllers} controllers expected:\n{text}"
     );
     lines
 }
@@ -200,6 +201,26 @@ fn default_study_is_bitwise_the_recorded_one() {
         assert_eq!(a, b, "the study changed");
     }
     assert_eq!(now.len(), recorded.len());
+}
+
+/// The study's list of controllers is the controller FMU's `controller` enumeration, in order.
+#[test]
+fn the_study_knows_every_controller_of_the_fmu() {
+    let fmu = fmi2_import::Fmu::open(&fmu_dir().join("QuadController.fmu")).expect("open");
+    let md = fmu.model_description();
+    let items: Vec<&str> = md
+        .type_definitions
+        .iter()
+        .find(|t| t.name == "ControllerKind")
+        .and_then(|t| match &t.kind {
+            model_description::SimpleTypeKind::Enumeration { items, .. } => Some(items),
+            _ => None,
+        })
+        .expect("the ControllerKind enumeration")
+        .iter()
+        .map(|i| i.name.as_str())
+        .collect();
+    assert_eq!(items, harness::study::CONTROLLERS);
 }
 
 fn harness_cmd(args: &[&str]) -> std::process::Output {

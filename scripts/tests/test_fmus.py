@@ -49,11 +49,24 @@ def test_plant_hovers_standalone(plant_fmu):
         assert np.max(np.abs(res[name])) < 1e-6, name
 
 
+def enum_value(fmu, name, item):
+    """The value of the enumeration item `item` of the variable `name`, from the modelDescription."""
+    md = fmpy.read_model_description(str(fmu))
+    var = next(v for v in md.modelVariables if v.name == name)
+    return next(it.value for it in var.declaredType.items if it.name == item)
+
+
+def test_the_scripts_know_every_controller_of_the_fmu(controller_fmu):
+    md = fmpy.read_model_description(str(controller_fmu))
+    var = next(v for v in md.modelVariables if v.name == "controller")
+    assert tuple(it.name for it in var.declaredType.items) == cosim.CONTROLLERS
+
+
 @pytest.mark.parametrize("controller", cosim.CONTROLLERS)
 def test_controller_starts_at_hover_with_inputs_held_at_the_start(controller_fmu, controller):
     s = starts(controller_fmu)
     hover = s["model_m"] * s["model_g"]
-    code = cosim.ENUM_CODES["controller"][controller]
+    code = int(enum_value(controller_fmu, "controller", controller))
     res = fmpy.simulate_fmu(str(controller_fmu), stop_time=1.0, output_interval=H,
                             start_values={"controller": code}, output=["T", "z_ref"])
     t = res["T"]
@@ -78,7 +91,7 @@ def test_controller_starts_at_hover_with_inputs_held_at_the_start(controller_fmu
 def test_controller_on_a_resting_reference_commands_hover(controller_fmu, controller):
     s = starts(controller_fmu)
     hover = s["model_m"] * s["model_g"]
-    code = cosim.ENUM_CODES["controller"][controller]
+    code = int(enum_value(controller_fmu, "controller", controller))
     # Two waypoints at the start point: the reference stays there, and so do the held inputs.
     still = {"controller": code, "n_waypoints": 2, "wp2_x": s["wp1_x"], "wp2_y": s["wp1_y"],
              "wp2_z": s["wp1_z"], "wp2_t": s["wp2_t"]}

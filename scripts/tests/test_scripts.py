@@ -143,7 +143,8 @@ def test_compare_writes_every_figure(fmu_dir, tmp_path):
         for c, tuning in compare.RUNS:
             label = compare.run_label(c, tuning)
             expected += [f"s{sc}_fig4_attitude_{label}.png", f"s{sc}_fig5_tau_prime_{label}.png"]
-    assert len(expected) == 24
+    # Per scenario: the path and the error figure, and two per run (every controller + mpc paper).
+    assert len(expected) == len(cosim.SCENARIOS) * (2 + 2 * (len(cosim.CONTROLLERS) + 1))
     for name in expected:
         f = out / name
         assert f.is_file(), name

@@ -13,7 +13,8 @@
 use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
 };
-use quad_controller::build::{build_controller, reference_for};
+use quad_controller::build::{build_controller_with_delay, reference_for};
+use quad_controller::delay::MAX_INPUT_DELAY;
 use quad_controller::{
     Controller, ControllerKind, Diagnostics, RefSample, Reference, Tuning, TuningKind,
 };
@@ -82,11 +83,12 @@ impl QuadControllerFmu {
             reference_for(&tuning, &settings.model, cfg)
                 .map_err(|e| ModelError::Inconsistent(e.to_string()))?,
         );
-        let mut ctrl = build_controller(
+        let mut ctrl = build_controller_with_delay(
             settings.controller,
             &tuning,
             &settings.model,
             reference.clone(),
+            usize::try_from(settings.input_delay).unwrap_or(usize::MAX),
         )
         .map_err(|e| ModelError::Inconsistent(e.to_string()))?;
         if !(settings.t_prev0.is_finite() && settings.t_prev0 > 0.0) {
@@ -416,6 +418,16 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
             .description(format!("Waypoint {}, {what}", i + 1));
         }
     }
+    b.integer("input_delay", |m: &M| m.s.input_delay)
+        .parameter()
+        .start(defaults.input_delay)
+        .min(0)
+        .max(MAX_INPUT_DELAY as i32)
+        .description("Samples between computing a command and the plant applying it, compensated by predicting the state through the controller's model: 0 for a Gauss-Seidel master that steps the controller first, 1 for a Jacobi master")
+        .setter(|m: &mut M, v| {
+            m.s.input_delay = v;
+            Ok(())
+        });
     b.integer("spline_degree", |m: &M| m.s.spline_degree)
         .parameter()
         .start(defaults.spline_degree)

@@ -60,6 +60,9 @@ pub(crate) struct Settings {
     pub(crate) waypoints: [[f64; 4]; MAX_WAYPOINTS],
     pub(crate) spline_degree: i32,
     pub(crate) psi_ref: f64,
+    /// Samples between computing a command and the plant applying it (0: Gauss-Seidel master
+    /// with the controller first; 1: Jacobi master), compensated by prediction.
+    pub(crate) input_delay: i32,
     /// Thrust applied before the start (N): the hover that holds the vehicle at rest.
     pub(crate) t_prev0: f64,
     pub(crate) input: State,
@@ -126,6 +129,7 @@ pub(crate) fn default_settings() -> Settings {
         waypoints,
         spline_degree: r.degree as i32,
         psi_ref: r.psi,
+        input_delay: 0,
         t_prev0: QuadParams::default().hover_thrust(),
         input: State {
             pos: r.waypoints[0],

@@ -5,6 +5,7 @@ use crate::baselines::lqr::Lqr;
 use crate::baselines::pid::Pid;
 use crate::baselines::se3::Se3;
 use crate::controller::{Controller, ControllerError, ControllerKind};
+use crate::delay::{DelayCompensated, MAX_INPUT_DELAY};
 use crate::mpc::TwoLayerMpc;
 use crate::reference::{DerivativeLimits, Reference, ReferenceConfig, ReferenceError};
 use crate::tuning::Tuning;
@@ -28,6 +29,35 @@ pub fn build_controller(
         ControllerKind::Lqr => Box::new(Lqr::new(tuning, model, reference)?),
         ControllerKind::Se3 => Box::new(Se3::new(tuning, model, reference)?),
     })
+}
+
+/// As [`build_controller`], for a master that applies each command `input_delay` samples after
+/// it was computed (0 for Gauss-Seidel with the controller stepped first, 1 for Jacobi; at most
+/// [`MAX_INPUT_DELAY`]): the controller is wrapped in [`DelayCompensated`], which predicts the
+/// state through the controller's own model and computes the command for the time it will be
+/// applied (`crate::delay`). With `input_delay = 0` it is exactly [`build_controller`].
+pub fn build_controller_with_delay(
+    kind: ControllerKind,
+    tuning: &Tuning,
+    model: &QuadParams,
+    reference: Arc<Reference>,
+    input_delay: usize,
+) -> Result<Box<dyn Controller>, ControllerError> {
+    if input_delay > MAX_INPUT_DELAY {
+        return Err(ControllerError::Config(format!(
+            "input_delay = {input_delay} must be in 0..={MAX_INPUT_DELAY} samples"
+        )));
+    }
+    let inner = build_controller(kind, tuning, model, reference)?;
+    if input_delay == 0 {
+        return Ok(inner);
+    }
+    Ok(Box::new(DelayCompensated::new(
+        inner,
+        model,
+        tuning.dt,
+        input_delay,
+    )?))
 }
 
 /// The reference a controller with `tuning` tracks: `cfg` (waypoints, times, degree, yaw) with

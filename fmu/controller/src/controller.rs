@@ -39,6 +39,7 @@ impl ControllerKind {
             Self::MpcDob => "two-layer MPC with a disturbance observer and re-targeted inputs",
             Self::Pid => "cascaded PID with reference feed-forward through the CTC",
             Self::Lqr => "discrete LQR on the two layers' linear models",
+            Self::Se3 => "geometric SE(3) tracking controller (Lee, Leok, McClamroch 2010)",
         }
     }
 }

@@ -158,8 +158,8 @@ pub fn run_with_previous_thrust(
 /// Largest master input delay [`run_with_options`] simulates (samples).
 pub const MAX_PLANT_DELAY: usize = 8;
 
-/// How a study run departs from the SPEC §7 protocol (the default departs in nothing).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// How a study run departs from the `docs/design.md §7` protocol (the default departs in nothing).
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunOptions {
     /// Start at rest at the reference start plus this offset (m).
     pub offset: [f64; 3],
@@ -175,6 +175,8 @@ pub struct RunOptions {
     /// also the thrust of the hover command a delayed master applies first); `None`: the plant's
     /// hover. The violation count takes the plant's hover as `T_{-1}` in any case.
     pub previous_thrust: Option<f64>,
+    /// The plant's wind instead of the scenario's (`docs/design.md §3`, e.g. Dryden turbulence).
+    pub wind: Option<WindModel>,
 }
 
 /// The general study run: `scenario` from rest at the reference start plus `opts.offset`, with
@@ -204,7 +206,7 @@ pub fn run_with_options(
     let n_steps = (DURATION / dt).round() as usize;
     let r0 = reference.sample(0.0);
     let initial = State {
-        // Without an offset exactly the SPEC §7 start (no `-0.0 + 0.0` sign change).
+        // Without an offset exactly the `docs/design.md §7` start (no `-0.0 + 0.0` sign change).
         pos: if opts.offset == [0.0; 3] {
             r0.pos
         } else {
@@ -217,7 +219,7 @@ pub fn run_with_options(
     let mut plant = Plant::new(
         *model,
         initial,
-        scenario.wind(),
+        opts.wind.clone().unwrap_or_else(|| scenario.wind()),
         quad_plant::plant::DEFAULT_MAX_STEP,
     )
     .map_err(|e| ControllerError::Config(format!("plant: {e}")))?;

@@ -1,16 +1,15 @@
-//! Closed-loop behaviour of the PID, LQR and SE(3) baselines (docs/design.md §7-8) through the in-process
-//! study: both scenarios, both tunings. Release only (`cargo test --release`): a debug run of the 10 s
-//! scenarios is slow.
+//! Closed-loop behaviour of the PID, LQR and SE(3) baselines (`docs/design.md §7-8`) through the
+//! in-process study: both scenarios, both tunings. Release only (`cargo test --release`): a debug
+//! run of the 10 s scenarios is slow.
 
 use quad_controller::build::reference_for;
-use quad_sim::{RunOptions, RunResult, Scenario};
 use quad_controller::{
     Controller, ControllerKind, Lqr, Pid, PidGains, Reference, ReferenceConfig, Se3, Se3Gains,
     Tuning,
 };
 use quad_model::{QuadParams, State};
 use quad_plant::{Plant, WindModel};
-use quad_sim::{RunResult, Scenario};
+use quad_sim::{RunOptions, RunResult, Scenario};
 use std::sync::Arc;
 use study_metrics::violations;
 
@@ -364,7 +363,7 @@ fn se3_gain_choice() {
         let mut m = Vec::new();
         for scenario in Scenario::ALL {
             let mut c = Se3::with_gains(&tuning, &model, reference.clone(), g).expect("SE(3)");
-            let r = study::run_with(scenario, &mut c, &tuning, &model, &reference).expect("run");
+            let r = quad_sim::run_with(scenario, &mut c, &tuning, &model, &reference).expect("run");
             assert_outputs_within_bounds(&r);
             m.push(r.metrics);
         }
@@ -374,7 +373,7 @@ fn se3_gain_choice() {
             ..RunOptions::default()
         };
         let off =
-            study::run_with_options(Scenario::One, &mut c, &tuning, &model, &reference, &opts)
+            quad_sim::run_with_options(Scenario::One, &mut c, &tuning, &model, &reference, &opts)
                 .expect("run");
         assert_outputs_within_bounds(&off);
         let rec: Vec<f64> = SE3_OFFSETS
@@ -444,7 +443,7 @@ fn se3_recovers_from_a_5cm_offset_within_every_bound() {
             offset: offset(0.05),
             ..RunOptions::default()
         };
-        let r = study::run_with_options(scenario, &mut c, &tuning, &model, &reference, &opts)
+        let r = quad_sim::run_with_options(scenario, &mut c, &tuning, &model, &reference, &opts)
             .expect("run");
         report(&r);
         assert!(r.diverged.is_none(), "{:?}", r.diverged);

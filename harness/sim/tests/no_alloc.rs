@@ -10,7 +10,7 @@
 //! exactly once per QP it solves (1 attitude + 3 torque axes = 4), that is nothing of its own.
 
 use alloc_count::Counting;
-use quad_controller::build::{build_controller, reference_for};
+use quad_controller::build::{build_controller_with_delay, reference_for};
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
 use quad_model::{QuadParams, State};
 use quad_plant::Plant;
@@ -59,11 +59,22 @@ fn clarabel_solve_allocates_once_per_call() {
 }
 
 fn per_step_allocations(kind: ControllerKind, steps: usize) -> Vec<(u64, u64)> {
+    per_step_allocations_with_delay(kind, steps, 0)
+}
+
+/// As `per_step_allocations`, the controller built for `input_delay` (delay-compensated when
+/// not 0; the plant is stepped without delay, which changes nothing for the allocations).
+fn per_step_allocations_with_delay(
+    kind: ControllerKind,
+    steps: usize,
+    input_delay: usize,
+) -> Vec<(u64, u64)> {
     let model = QuadParams::default();
     let tuning = Tuning::default_tuning();
     let reference =
         Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference"));
-    let mut c = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
+    let mut c =
+        build_controller_with_delay(kind, &tuning, &model, reference.clone(), input_delay).unwrap();
     let init = State {
         pos: reference.sample(0.0).pos,
         ..State::default()
@@ -109,6 +120,27 @@ fn baseline_steps_do_not_allocate() {
             assert_eq!(
                 (a, f),
                 (0, 0),
+                "{} step {k}: allocations, frees",
+                kind.name()
+            );
+        }
+    }
+}
+
+/// The delay compensation allocates nothing per step: wrapped baselines none, wrapped MPCs only
+/// Clarabel's one per solve.
+#[test]
+fn delay_compensated_steps_allocate_nothing_of_their_own() {
+    for kind in ControllerKind::ALL {
+        let counts = per_step_allocations_with_delay(kind, 100, quad_controller::MAX_INPUT_DELAY);
+        let own = match kind {
+            ControllerKind::Mpc | ControllerKind::MpcDob => SOLVES_PER_STEP,
+            _ => 0,
+        };
+        for (k, &(a, f)) in counts.iter().enumerate() {
+            assert_eq!(
+                (a, f),
+                (own, own),
                 "{} step {k}: allocations, frees",
                 kind.name()
             );

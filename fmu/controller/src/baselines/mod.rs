@@ -1,6 +1,6 @@
-//! Baselines of docs/design.md §8: a cascaded PID, an LQR and the geometric SE(3) tracking controller of
-//! Lee, Leok and McClamroch ([`se3`]), on the same plant, reference and actuator limits as the
-//! two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
+//! Baselines of `docs/design.md §8`: a cascaded PID, an LQR and the geometric SE(3) tracking
+//! controller of Lee, Leok and McClamroch ([`se3`]), on the same plant, reference and actuator
+//! limits as the two-layer MPC, behind the same [`Controller`](crate::Controller) interface.
 //!
 //! All three have the MPC's two-stage structure (for SE(3), the inner stage's `tau'` is the
 //! `eta_ddot` its geometric torque implies, see [`se3`]):

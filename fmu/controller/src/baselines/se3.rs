@@ -49,10 +49,10 @@ use super::{
 use crate::controller::{Controller, ControllerError, ControllerKind, Diagnostics};
 use crate::reference::Reference;
 use crate::tuning::Tuning;
-use quad_plant::kinematics::{
+use quad_model::kinematics::{
     Mat3, cross, eta_dot_from_omega, mat_vec, norm, r_e3, rotation, w_dot, w_matrix,
 };
-use quad_plant::{QuadParams, State, Wrench};
+use quad_model::{QuadParams, State, Wrench};
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -7,9 +7,9 @@
 //! ```
 
 use quad_controller::build::reference_for;
-use quad_controller::study::{self, RunOptions, Scenario};
 use quad_controller::{ReferenceConfig, Se3, Se3Gains, Tuning};
-use quad_plant::QuadParams;
+use quad_model::QuadParams;
+use quad_sim::{RunOptions, Scenario};
 use std::process::ExitCode;
 use std::sync::Arc;
 
@@ -45,7 +45,7 @@ fn main() -> ExitCode {
         let mut nominal = Vec::new();
         for sc in Scenario::ALL {
             let mut c = Se3::with_gains(&tuning, &model, reference.clone(), gains).expect("se3");
-            let r = study::run_with(sc, &mut c, &tuning, &model, &reference).expect("run");
+            let r = quad_sim::run_with(sc, &mut c, &tuning, &model, &reference).expect("run");
             nominal.push(r.metrics);
         }
         for d in OFFSETS {
@@ -54,9 +54,15 @@ fn main() -> ExitCode {
                 offset: [d, -d, -0.5 * d],
                 ..RunOptions::default()
             };
-            let r =
-                study::run_with_options(Scenario::One, &mut c, &tuning, &model, &reference, &opts)
-                    .expect("run");
+            let r = quad_sim::run_with_options(
+                Scenario::One,
+                &mut c,
+                &tuning,
+                &model,
+                &reference,
+                &opts,
+            )
+            .expect("run");
             let late = r
                 .samples
                 .iter()
