@@ -151,7 +151,7 @@ def test_compare_writes_every_figure(fmu_dir, tmp_path):
         data = f.read_bytes()
         assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n", name
     lines = (out / "metrics.jsonl").read_text().splitlines()
-    assert len(lines) == 10
+    assert len(lines) == len(cosim.SCENARIOS) * (len(cosim.CONTROLLERS) + 1)
 
 
 VOLATILE = {"step_us_p50", "step_us_p99", "step_us_max", "wall_time", "pid", "extractions"}
