@@ -15,6 +15,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use fmi2_import::fmu::Fmu;
+use fmi2_import::input::InputTable;
 use fmi2_import::master::{End, Master, RunOptions};
 use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
 use fmi2_import::system::{Literal, System, VarRef};
@@ -105,13 +106,31 @@ struct SimulateArgs {
     /// Stop time (s); default: the DefaultExperiment's, else start + 1.
     #[arg(long)]
     stop_time: Option<f64>,
-    /// Communication step = output interval (s); default as fmpy: the DefaultExperiment's
-    /// stepSize (doubled while there would be more than 1000 steps).
-    #[arg(long, visible_alias = "output-interval")]
+    /// Time between recorded rows (s), as fmpy's; default: --step-size if given, else the
+    /// DefaultExperiment's stepSize (doubled while there would be more than 1000 rows).
+    #[arg(long)]
+    output_interval: Option<f64>,
+    /// Communication step size (s); default: the output interval, as fmpy steps. The output
+    /// interval must be a whole multiple of it.
+    #[arg(long)]
     step_size: Option<f64>,
     /// NAME=VALUE, repeatable (also several after one flag); enumerations by item name or number.
     #[arg(long = "start-value", value_name = "NAME=VALUE", num_args = 1..)]
+    start_value: Vec<String>,
+    /// NAME VALUE pairs, as fmpy's --start-values (a name may not also be given by --start-value).
+    #[arg(
+        long = "start-values",
+        value_names = ["NAME", "VALUE"],
+        num_args = 1..,
+        allow_negative_numbers = true
+    )]
     start_values: Vec<String>,
+    /// The variables to record (as fmpy's, recorded in the FMU's order); default: the outputs.
+    #[arg(long, value_name = "NAME", num_args = 1..)]
+    output_variables: Vec<String>,
+    /// Input signals: a CSV file in fmpy's format (first column "time", then input names).
+    #[arg(long, value_name = "FILE")]
+    input_file: Option<PathBuf>,
     /// CSV file (fmpy's format); stdout if omitted.
     #[arg(long, short)]
     output: Option<PathBuf>,
@@ -434,17 +453,51 @@ fn write_table(table: &fmi2_import::table::Table, output: Option<&Path>) -> Resu
     }
 }
 
+/// The start values of `--start-value NAME=VALUE ...` and `--start-values NAME VALUE ...`.
+fn simulate_start_values(a: &SimulateArgs) -> Result<Vec<(String, Literal)>, String> {
+    let mut out: Vec<(String, Literal)> = a
+        .start_value
+        .iter()
+        .map(|s| name_value(s))
+        .collect::<Result<_, _>>()?;
+    if !a.start_values.len().is_multiple_of(2) {
+        return Err(format!(
+            "--start-values takes NAME VALUE pairs: \"{}\" has no value",
+            a.start_values[a.start_values.len() - 1]
+        ));
+    }
+    for pair in a.start_values.chunks(2) {
+        let n = pair[0].trim();
+        if a.start_value
+            .iter()
+            .any(|s| name_value(s).is_ok_and(|(m, _)| m == n))
+        {
+            return Err(format!(
+                "the start value of {n} is given by both --start-value and --start-values"
+            ));
+        }
+        out.push((n.to_string(), Literal::Text(pair[1].trim().to_string())));
+    }
+    Ok(out)
+}
+
 fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
+    let start_values = simulate_start_values(a)?;
+    let input = a
+        .input_file
+        .as_deref()
+        .map(InputTable::read_csv)
+        .transpose()
+        .map_err(|e| e.to_string())?;
     let fmu = Fmu::open(&a.fmu).map_err(|e| e.to_string())?;
     let opts = SimulateOptions {
         start: a.start_time,
         stop: a.stop_time,
-        interval: a.step_size,
-        start_values: a
-            .start_values
-            .iter()
-            .map(|s| name_value(s))
-            .collect::<Result<_, _>>()?,
+        step: a.step_size,
+        output_interval: a.output_interval,
+        start_values,
+        output_variables: a.output_variables.clone(),
+        input,
     };
     let pb = bar(cli, 1, "simulate");
     let progress = |done: usize, total: usize| {
@@ -455,6 +508,17 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
     pb.finish_and_clear();
     match res {
         Ok(sim) => {
+            if let (Some(file), false) = (&a.input_file, sim.missing_inputs.is_empty()) {
+                note(
+                    cli,
+                    &format!(
+                        "{}: {} has no column for the input(s) {}: they keep their start values",
+                        fmu.model_name(),
+                        file.display(),
+                        sim.missing_inputs.join(", ")
+                    ),
+                );
+            }
             write_table(&sim.table, a.output.as_deref())?;
             if let SimEnd::Discarded {
                 at,
@@ -472,19 +536,19 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Err(f) => {
-            let written = write_table(&f.table, a.output.as_deref());
-            Err(match (written, &a.output) {
+        // No rows (a configuration error, or a failure before the first row): no CSV at all.
+        Err(e) => Err(match e.rows() {
+            None => e.to_string(),
+            Some(table) => match (write_table(table, a.output.as_deref()), &a.output) {
                 (Ok(()), Some(p)) => format!(
-                    "{} ({} rows before the failure written to {})",
-                    f,
-                    f.table.rows.len(),
+                    "{e} ({} rows before the failure written to {})",
+                    table.rows.len(),
                     p.display()
                 ),
-                (Ok(()), None) => f.to_string(),
-                (Err(e), _) => format!("{f} (and writing its rows failed: {e})"),
-            })
-        }
+                (Ok(()), None) => e.to_string(),
+                (Err(w), _) => format!("{e} (and writing its rows failed: {w})"),
+            },
+        }),
     }
 }
 

@@ -256,6 +256,281 @@ fn simulate_stops_cleanly_on_discard() {
     assert_eq!(t, ["0.0", "0.1", "0.2", "0.2"]);
 }
 
+/// The CSV text of `harness simulate` on stdout, after asserting success.
+fn simulate_stdout(args: &[&str]) -> Vec<String> {
+    let out = harness(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+fn cells(line: &str) -> Vec<f64> {
+    line.split(',')
+        .map(|c| match c {
+            "True" => 1.0,
+            "False" => 0.0,
+            _ => c.parse().unwrap(),
+        })
+        .collect()
+}
+
+#[test]
+fn simulate_input_file_output_variables_and_start_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = support::block_fmu(dir.path(), "block");
+    // u ramps 0 -> 0.5 over [0, 0.25], steps to 1 at 0.25 (a repeated time) and stays; the
+    // Integer input n_in steps 0 -> 2 at 0.25. `"time"` quoted as fmpy writes it.
+    let input = dir.path().join("in.csv");
+    std::fs::write(
+        &input,
+        "\"time\",\"u\",\"n_in\"\n0,0,0\n0.25,0.5,0\n0.25,1,2\n1,1,2\n",
+    )
+    .unwrap();
+    let csv = dir.path().join("out.csv");
+    let out = harness(&[
+        "simulate",
+        path(&fmu),
+        "--input-file",
+        path(&input),
+        "--output-variables",
+        "n_in",
+        "steps",
+        "y",
+        "u",
+        "--start-values",
+        "mode",
+        "2",
+        "y0",
+        "-0.5",
+        "--start-value",
+        "k=3",
+        "--output",
+        path(&csv),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (header, rows) = support::read_csv(&csv);
+    // Recorded in the FMU's order, Real before Integer, whatever the order asked (as fmpy).
+    assert_eq!(header, ["time", "u", "y", "steps", "n_in"]);
+    // The variable-step FMU gets a step ending at the input event 0.25, and a row there.
+    let t: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(
+        t,
+        [
+            "0.0",
+            "0.1",
+            "0.2",
+            "0.25",
+            "0.30000000000000004",
+            "0.4",
+            "0.5",
+            "0.6000000000000001",
+            "0.7000000000000001",
+            "0.8",
+            "0.9",
+            "1.0"
+        ]
+    );
+    // u as set before the step that ended at the row: interpolated 2 t before the event, the
+    // value after the step from the event on. y accumulates u from y0 = -0.5.
+    let u: Vec<f64> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
+    let y: Vec<f64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
+    let u_set = [0.0, 0.0, 0.2, 0.4, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+    let mut acc = -0.5;
+    for k in 0..rows.len() {
+        assert!((u[k] - u_set[k]).abs() < 1e-12, "row {k}: u {}", u[k]);
+        if k > 0 {
+            acc += u_set[k];
+        }
+        assert!((y[k] - acc).abs() < 1e-12, "row {k}: y {} != {acc}", y[k]);
+        assert_eq!(rows[k][3], k.to_string(), "steps, row {k}");
+    }
+    // The Integer input is held: 0 up to the event, 2 from the step that starts there.
+    let n_in: Vec<&str> = rows.iter().map(|r| r[4].as_str()).collect();
+    assert_eq!(
+        n_in,
+        ["0", "0", "0", "0", "2", "2", "2", "2", "2", "2", "2", "2"]
+    );
+}
+
+#[test]
+fn simulate_output_interval_as_fmpy_and_step_size_below_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = support::block_fmu(dir.path(), "block");
+    let acc = ["--start-value", "mode=accumulate"];
+    // The output interval alone is fmpy's: one step per row.
+    let mut a = vec!["simulate", path(&fmu), "--output-interval", "0.25"];
+    a.extend(acc);
+    let lines = simulate_stdout(&a);
+    assert_eq!(lines[0], r#""time","y","clock","steps","positive""#);
+    let rows: Vec<Vec<f64>> = lines[1..].iter().map(|l| cells(l)).collect();
+    assert_eq!(rows.len(), 5);
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], 0.25 * k as f64);
+        assert_eq!(r[3], k as f64, "one step per row");
+    }
+    // With a step size below it: two steps per row, rows at the output points only.
+    let mut a = vec![
+        "simulate",
+        path(&fmu),
+        "--output-interval",
+        "0.2",
+        "--step-size",
+        "0.1",
+    ];
+    a.extend(acc);
+    let lines = simulate_stdout(&a);
+    let t: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(t, ["0.0", "0.2", "0.4", "0.6000000000000001", "0.8", "1.0"]);
+    for (k, l) in lines[1..].iter().enumerate() {
+        let r = cells(l);
+        assert_eq!(r[3], (2 * k) as f64, "two steps per row: {l}");
+        assert_eq!(r[1], (2 * k) as f64, "y accumulates u = 1 per step: {l}");
+    }
+    // A stop time off the output grid: the variable-step FMU ends with a shorter step and a row.
+    let mut a = vec![
+        "simulate",
+        path(&fmu),
+        "--output-interval",
+        "0.2",
+        "--step-size",
+        "0.1",
+        "--stop-time",
+        "0.5",
+    ];
+    a.extend(acc);
+    let lines = simulate_stdout(&a);
+    let t: Vec<&str> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(t, ["0.0", "0.2", "0.4", "0.5"]);
+}
+
+#[test]
+fn simulate_configuration_errors_write_no_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fmu = support::block_fmu(d, "block");
+    let file = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let unknown = file("unknown.csv", "time,u,nope\n0,1,2\n");
+    let output = file("output.csv", "time,y\n0,1\n");
+    let half = file("half.csv", "time,n_in\n0,0\n1,0.5\n");
+    let word = file("word.csv", "time,u\n0,one\n");
+    let late = file("late.csv", "t,u\n0,1\n");
+    let absent = d.join("absent.csv");
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            vec!["--start-value", "nope=1"],
+            vec!["Block.nope", "no such variable"],
+        ),
+        (
+            vec!["--start-values", "mode", "integrate"],
+            vec!["Block.mode", "\"integrate\" is not an item"],
+        ),
+        (
+            vec!["--start-values", "mode"],
+            vec![
+                "--start-values takes NAME VALUE pairs",
+                "\"mode\" has no value",
+            ],
+        ),
+        (
+            vec!["--start-value", "u=1", "--start-values", "u", "2"],
+            vec!["start value of u", "both --start-value and --start-values"],
+        ),
+        (
+            vec!["--output-variables", "y", "nope"],
+            vec!["Block.nope", "no such variable to record"],
+        ),
+        (
+            vec!["--output-variables", "label"],
+            vec!["Block.label", "String"],
+        ),
+        (
+            vec!["--output-interval", "0.15", "--step-size", "0.1"],
+            vec!["output interval 0.15 s is not a whole multiple of the step size 0.1 s"],
+        ),
+        (vec!["--step-size", "0"], vec!["step size 0 s must be > 0"]),
+        (
+            vec!["--input-file", path(&absent)],
+            vec!["absent.csv", "cannot read the input file"],
+        ),
+        (
+            vec!["--input-file", path(&unknown)],
+            vec![
+                "unknown.csv",
+                "column \"nope\"",
+                "Block has no variable \"nope\"",
+            ],
+        ),
+        (
+            vec!["--input-file", path(&output)],
+            vec![
+                "output.csv",
+                "column \"y\"",
+                "only inputs and tunable variables",
+            ],
+        ),
+        (
+            vec!["--input-file", path(&half)],
+            vec!["half.csv line 3, column \"n_in\"", "0.5", "whole number"],
+        ),
+        (
+            vec!["--input-file", path(&word)],
+            vec!["word.csv line 2, column \"u\"", "\"one\" is not a number"],
+        ),
+        (
+            vec!["--input-file", path(&late)],
+            vec!["late.csv", "the first column is \"t\", expected \"time\""],
+        ),
+    ];
+    for (args, needles) in &cases {
+        let csv = d.join("never.csv");
+        let mut a = vec!["simulate", path(&fmu), "--output", path(&csv)];
+        a.extend(args);
+        assert_error(&harness(&a), needles);
+        assert!(!csv.exists(), "{args:?} wrote {}", csv.display());
+        // Nor a header on stdout.
+        let mut a = vec!["simulate", path(&fmu)];
+        a.extend(args);
+        let out = harness(&a);
+        assert!(out.stdout.is_empty(), "{args:?}: {:?}", out.stdout);
+    }
+    // A failure after the first row still writes the rows before it.
+    let csv = d.join("partial.csv");
+    let out = harness(&[
+        "simulate",
+        path(&fmu),
+        "--start-value",
+        "fail_at=0",
+        "--output",
+        path(&csv),
+    ]);
+    assert_error(
+        &out,
+        &["fmi2DoStep failed at t = 0 s", "1 rows before the failure"],
+    );
+    assert_eq!(support::read_csv(&csv).1.len(), 1);
+}
+
 fn write_system(dir: &Path, extra_gain: &str, connections: &str) -> std::path::PathBuf {
     support::block_fmu(dir, "block");
     let toml = format!(
@@ -375,6 +650,28 @@ fn simulate_csv_equals_fmpy() {
     );
     let dir = tempfile::tempdir().unwrap();
     let fmu = support::block_fmu(dir.path(), "block");
+    // Input events off the output grid (a repeated time, a change of the Integer input), a
+    // ramp, and times before the first and after the last row.
+    let input = dir.path().join("in.csv");
+    std::fs::write(
+        &input,
+        "\"time\",\"u\",\"n_in\"\n0.05,0,0\n0.33,0.7,0\n0.33,-1,4\n0.61,2,4\n0.8,3,7\n",
+    )
+    .unwrap();
+    let fmpy_style = [
+        "--input-file",
+        path(&input),
+        "--output-variables",
+        "n_in",
+        "y",
+        "u",
+        "steps",
+        "--start-values",
+        "mode",
+        "2",
+        "y0",
+        "-0.5",
+    ];
     for (args, py_args) in [
         (
             vec!["--start-value", "mode=2", "u=0.25"],
@@ -385,6 +682,11 @@ fn simulate_csv_equals_fmpy() {
             vec!["--stop-time", "0.5", "--step-size", "0.05"],
             vec!["--stop-time", "0.5", "--output-interval", "0.05"],
         ),
+        (
+            vec!["--stop-time", "0.5", "--output-interval", "0.05"],
+            vec!["--stop-time", "0.5", "--output-interval", "0.05"],
+        ),
+        (fmpy_style.to_vec(), fmpy_style.to_vec()),
     ] {
         let ours = dir.path().join("ours.csv");
         let theirs = dir.path().join("theirs.csv");

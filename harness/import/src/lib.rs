@@ -2,9 +2,11 @@
 //! folder, loads its binary and resolves every fmi2 function through the C ABI (`fmu`), drives
 //! instances through a safe API, couples several FMUs in a master with Gauss-Seidel or Jacobi
 //! steps (`master`, from a TOML system file: `system`, docs/systems.md), and simulates one FMU the
-//! way `fmpy simulate` does (`simulate`). It knows nothing of quadcopters.
+//! way `fmpy simulate` does (`simulate`, with input signals from `input`). It knows nothing of
+//! quadcopters.
 
 pub mod fmu;
+pub mod input;
 pub mod master;
 pub mod simulate;
 pub mod system;

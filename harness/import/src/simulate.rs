@@ -1,31 +1,43 @@
 //! One co-simulation FMU alone, the way `fmpy simulate` runs it (fmpy 0.3, `simulate_fmu` and
-//! `simulateCS`), and the `info` text of an FMU.
+//! `simulateCS`), and the `info` text of an FMU (docs/fmi.md §15).
 //!
 //! - Start time: the option, else `DefaultExperiment/startTime`, else 0. Stop time: the option,
 //!   else `stopTime`, else start + 1. Tolerance: `DefaultExperiment/tolerance` if given.
-//! - Communication step (fmpy's `output_interval`; fmpy's own `--step-size` only concerns
-//!   Model Exchange solvers, so here `--step-size` sets this interval): the option, else
-//!   `DefaultExperiment/stepSize` doubled while it gives more than 1000 steps, else fmpy's
-//!   `auto_interval(stop - start)`.
+//! - Output interval (fmpy's `output_interval`, the time between recorded rows, which for a
+//!   co-simulation FMU fmpy also uses as the communication step): the option, else the step size
+//!   if one is given, else `DefaultExperiment/stepSize` doubled while it gives more than 1000
+//!   rows, else fmpy's `auto_interval(stop - start)`.
+//! - Step size (the communication step; fmpy has no such option for co-simulation, its
+//!   `--step-size` concerns Model Exchange solvers): the option, else the output interval. The
+//!   output interval must be a whole multiple of it; the FMU then makes that many steps per row.
+//!   With the output interval alone (or the step size alone) the run is exactly fmpy's.
 //! - `fmi2Instantiate` (instance name = model identifier), `fmi2SetupExperiment(tolerance,
 //!   start, stop)`, the start values settable in the instantiated state (inputs, non-constant
 //!   variables with initial exact or approx), `fmi2EnterInitializationMode`, the remaining ones
-//!   (tunable non-parameters, initial exact), `fmi2ExitInitializationMode`. Values are applied in
-//!   `ModelVariables` order; a value that cannot be set at all is an error (fmpy with
-//!   `validate=True`).
-//! - Rows: one at the start time after initialization, then one after each step at
-//!   `start + (n+1) interval`; the last step ends at the stop time (within fmpy's `isclose`); an
-//!   FMU that cannot handle a variable step gets no shorter last step. On fmi2Discard with
-//!   fmi2Terminated, a final row at the last successful time, then stop (as fmpy).
-//! - Recorded: the outputs (else the first 5 states, else the first 5 variables), Real then
-//!   Integer/Enumeration then Boolean, `ModelVariables` order within each; Strings are not
-//!   recorded. CSV: `"time","name",...`, values as numpy prints them.
+//!   (tunable non-parameters, initial exact), the input signals at the start time,
+//!   `fmi2ExitInitializationMode`. Values are applied in `ModelVariables` order; a value that
+//!   cannot be set at all is an error (fmpy with `validate=True`).
+//! - Input signals (fmpy's `input`, `--input-file`; [`crate::input`]): set before every step at
+//!   its start time; an FMU that can handle a variable communication step also gets a step that
+//!   ends at each input event (a repeated time, a change of a discrete signal), and a row there.
+//! - Rows: one at the start time after initialization, then one at each output point
+//!   `start + (n+1) interval` (and at input events); the last step ends at the stop time
+//!   (within fmpy's `isclose`); an FMU that cannot handle a variable step gets no shorter last
+//!   step. On fmi2Discard, a final row at the last successful time, then stop (as fmpy).
+//! - Recorded: the output variables asked for, else the outputs (else the first 5 states, else
+//!   the first 5 variables); Real then Integer/Enumeration then Boolean, `ModelVariables` order
+//!   within each, whatever the order asked. Strings are not recorded. CSV: `"time","name",...`,
+//!   values as numpy prints them.
+//! - Errors in the options (an unknown variable, a value that does not fit, an interval that does
+//!   not fit, an input table that does not fit the FMU) are found before the FMU is instantiated
+//!   ([`SimulateError::Config`], [`SimulateError::Input`]): nothing runs and there are no rows.
 
 use std::fmt::Write as _;
 
 use model_description::{Causality, ModelDescription, ScalarVariable, VarType, VariableKind};
 
 use crate::fmu::{Fmu, FmuError, Instance, StepOutcome, Value};
+use crate::input::{BoundInput, InputError, InputTable, isclose};
 use crate::master::{MasterError, Phase, Progress, set_values, settable_phase, typed_value};
 use crate::system::Literal;
 use crate::table::{ColumnKind, Table};
@@ -34,9 +46,16 @@ use crate::table::{ColumnKind, Table};
 pub struct SimulateOptions {
     pub start: Option<f64>,
     pub stop: Option<f64>,
-    /// The communication step / output interval (s).
-    pub interval: Option<f64>,
+    /// The communication step (s); default: the output interval.
+    pub step: Option<f64>,
+    /// The time between recorded rows (s), fmpy's `output_interval`; default: `step` if given,
+    /// else fmpy's default (see the module docs).
+    pub output_interval: Option<f64>,
     pub start_values: Vec<(String, Literal)>,
+    /// The variables to record (fmpy's `output`); empty: fmpy's default choice.
+    pub output_variables: Vec<String>,
+    /// The input signals (fmpy's `input`), e.g. [`InputTable::read_csv`].
+    pub input: Option<InputTable>,
 }
 
 /// How the simulation ended.
@@ -56,24 +75,44 @@ pub struct Simulation {
     pub table: Table,
     pub start: f64,
     pub stop: f64,
-    pub interval: f64,
+    /// The communication step (s).
+    pub step: f64,
+    /// The output interval (s).
+    pub output_interval: f64,
     pub end: SimEnd,
+    /// The FMU's inputs the input table had no column for: they kept their start values (fmpy
+    /// warns about each).
+    pub missing_inputs: Vec<String>,
 }
 
-/// A simulation that failed; `table` holds the rows recorded before the error.
-#[derive(Debug)]
-pub struct SimFailure {
-    pub error: Box<MasterError>,
-    pub table: Table,
+/// Why a simulation did not complete.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    /// The options do not fit the FMU (unknown variable, value of the wrong type, interval):
+    /// found before the FMU was instantiated, so nothing ran.
+    #[error(transparent)]
+    Config(Box<MasterError>),
+    /// The input table does not fit the FMU: found before the FMU was instantiated.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The FMU failed; `table` holds the rows recorded before (none if it failed before the first
+    /// row, in instantiation or initialization).
+    #[error("{error}")]
+    Run {
+        error: Box<MasterError>,
+        table: Table,
+    },
 }
 
-impl std::fmt::Display for SimFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        self.error.fmt(f)
+impl SimulateError {
+    /// The rows recorded before the failure (none for a configuration error).
+    pub fn rows(&self) -> Option<&Table> {
+        match self {
+            SimulateError::Run { table, .. } if !table.rows.is_empty() => Some(table),
+            _ => None,
+        }
     }
 }
-
-impl std::error::Error for SimFailure {}
 
 /// fmpy's `auto_interval`: a round interval giving 500 to 1000 steps.
 pub fn auto_interval(t: f64) -> f64 {
@@ -93,11 +132,6 @@ pub fn auto_interval(t: f64) -> f64 {
         h /= 2.0;
     }
     h
-}
-
-/// Python's `math.isclose` with its defaults (relative 1e-9, absolute 0).
-fn isclose(a: f64, b: f64) -> bool {
-    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
 }
 
 /// The variables fmpy records by default.
@@ -131,11 +165,9 @@ struct Recorder {
 }
 
 impl Recorder {
-    fn new(md: &ModelDescription) -> (Recorder, Table) {
-        let vars: Vec<&ScalarVariable> = recorded(md)
-            .into_iter()
-            .filter(|v| v.name != "time")
-            .collect();
+    /// Records `vars` (any order; they are recorded as fmpy's `Recorder` orders them).
+    fn new(vars: &[&ScalarVariable]) -> (Recorder, Table) {
+        let vars: Vec<&&ScalarVariable> = vars.iter().filter(|v| v.name != "time").collect();
         let mut names = vec!["time".to_string()];
         let mut kinds = vec![ColumnKind::Real];
         let mut rec = Recorder {
@@ -187,124 +219,202 @@ impl Recorder {
     }
 }
 
+/// The recorded variables: `names` in `ModelVariables` order (fmpy's `Recorder`), or fmpy's
+/// default choice when `names` is empty.
+fn recorded_variables<'a>(
+    md: &'a ModelDescription,
+    names: &[String],
+) -> Result<Vec<&'a ScalarVariable>, MasterError> {
+    if names.is_empty() {
+        return Ok(recorded(md));
+    }
+    let model = &md.model_name;
+    for n in names.iter().filter(|n| *n != "time") {
+        let v = md.variable(n).ok_or_else(|| MasterError::Value {
+            var: format!("{model}.{n}"),
+            why: "no such variable to record".into(),
+        })?;
+        if v.var_type() == VarType::String {
+            return Err(MasterError::Value {
+                var: format!("{model}.{n}"),
+                why: "a String variable is not recorded (Real, Integer, Enumeration and Boolean \
+                      are, as by fmpy)"
+                    .into(),
+            });
+        }
+    }
+    Ok(md
+        .model_variables
+        .iter()
+        .filter(|v| names.contains(&v.name))
+        .collect())
+}
+
+/// The start values typed, in `ModelVariables` order (fmpy's `apply_start_values`).
+fn typed_start_values(
+    md: &ModelDescription,
+    start_values: &[(String, Literal)],
+) -> Result<Vec<(u32, Value, Phase)>, MasterError> {
+    let name = &md.model_name;
+    for (n, _) in start_values {
+        if md.variable(n).is_none() {
+            return Err(MasterError::Value {
+                var: format!("{name}.{n}"),
+                why: "no such variable".into(),
+            });
+        }
+    }
+    let mut typed = Vec::new();
+    for v in &md.model_variables {
+        let Some((_, lit)) = start_values.iter().rev().find(|(n, _)| *n == v.name) else {
+            continue;
+        };
+        let var = format!("{name}.{}", v.name);
+        let value = typed_value(md, v, lit).map_err(|why| MasterError::Value {
+            var: var.clone(),
+            why,
+        })?;
+        let phase = settable_phase(v).ok_or_else(|| MasterError::Value {
+            var,
+            why: format!(
+                "the start value cannot be set: {} {} variable",
+                v.causality,
+                v.effective_variability()
+            ),
+        })?;
+        typed.push((v.value_reference, value, phase));
+    }
+    Ok(typed)
+}
+
+/// The communication step, the output interval and the steps per output interval.
+fn intervals(
+    opts: &SimulateOptions,
+    md: &ModelDescription,
+    start: f64,
+    stop: f64,
+) -> Result<(f64, f64, usize), MasterError> {
+    let bad = |why: String| MasterError::Value {
+        var: "experiment".into(),
+        why,
+    };
+    let positive = |what: &str, h: f64| {
+        if h.is_finite() && h > 0.0 {
+            Ok(h)
+        } else {
+            Err(bad(format!("{what} {h} s must be > 0")))
+        }
+    };
+    let step = opts.step.map(|h| positive("step size", h)).transpose()?;
+    let output = opts
+        .output_interval
+        .map(|h| positive("output interval", h))
+        .transpose()?;
+    let exp = md.default_experiment.clone().unwrap_or_default();
+    let output = match (output, step, exp.step_size) {
+        (Some(h), _, _) | (None, Some(h), _) => h,
+        (None, None, Some(mut h)) => {
+            while h > 0.0 && (stop - start) / h > 1000.0 {
+                h *= 2.0;
+            }
+            positive("DefaultExperiment stepSize", h)?
+        }
+        (None, None, None) => positive("output interval", auto_interval(stop - start))?,
+    };
+    let step = step.unwrap_or(output);
+    let k = (output / step).round();
+    if !(k >= 1.0 && isclose(k * step, output)) {
+        return Err(bad(format!(
+            "output interval {output} s is not a whole multiple of the step size {step} s"
+        )));
+    }
+    Ok((step, output, k as usize))
+}
+
 /// Simulates `fmu` alone (see the module docs).
 pub fn simulate(
     fmu: &Fmu,
     opts: &SimulateOptions,
     progress: Option<Progress>,
-) -> Result<Simulation, SimFailure> {
+) -> Result<Simulation, SimulateError> {
     let md = fmu.model_description();
     let name = md.model_name.clone();
-    let (mut rec, mut table) = Recorder::new(md);
-    let fail = |error: MasterError, table: Table| SimFailure {
-        error: Box::new(error),
-        table,
-    };
-    let fmu_err = |e: FmuError| MasterError::Fmu {
-        unit: name.clone(),
-        source: Box::new(e),
-    };
+    let config = |e: MasterError| SimulateError::Config(Box::new(e));
     let exp = md.default_experiment.clone().unwrap_or_default();
     let start = opts.start.or(exp.start_time).unwrap_or(0.0);
     let stop = opts.stop.or(exp.stop_time).unwrap_or(start + 1.0);
-    let bad = |why: String| MasterError::Value {
-        var: "experiment".into(),
-        why,
-    };
     if !(start.is_finite() && stop.is_finite()) || stop < start {
-        return Err(fail(
-            bad(format!("stop time {stop} s is before start time {start} s")),
-            table,
-        ));
+        return Err(config(MasterError::Value {
+            var: "experiment".into(),
+            why: format!("stop time {stop} s is before start time {start} s"),
+        }));
     }
-    let interval = match (opts.interval, exp.step_size) {
-        (Some(h), _) => h,
-        (None, Some(mut h)) => {
-            while h > 0.0 && (stop - start) / h > 1000.0 {
-                h *= 2.0;
-            }
-            h
-        }
-        (None, None) => auto_interval(stop - start),
-    };
-    if !(interval.is_finite() && interval > 0.0) {
-        return Err(fail(
-            bad(format!("step size {interval} s must be > 0")),
-            table,
-        ));
-    }
+    let (step, output_interval, substeps) = intervals(opts, md, start, stop).map_err(config)?;
+    let vars = recorded_variables(md, &opts.output_variables).map_err(config)?;
+    let typed = typed_start_values(md, &opts.start_values).map_err(config)?;
+    let mut input = opts
+        .input
+        .as_ref()
+        .map(|t| BoundInput::bind(t, md))
+        .transpose()?;
     let variable_step = md
         .co_simulation
         .as_ref()
         .is_some_and(|c| c.can_handle_variable_communication_step_size);
-
-    // Start values, typed, in ModelVariables order (fmpy's apply_start_values).
-    let mut typed: Vec<(u32, Value, Phase)> = Vec::new();
-    for (n, _) in &opts.start_values {
-        if md.variable(n).is_none() {
-            return Err(fail(
-                MasterError::Value {
-                    var: format!("{name}.{n}"),
-                    why: "no such variable".into(),
-                },
-                table,
-            ));
-        }
-    }
-    for v in &md.model_variables {
-        let Some((_, lit)) = opts.start_values.iter().rev().find(|(n, _)| *n == v.name) else {
-            continue;
-        };
-        let var = format!("{name}.{}", v.name);
-        let value = typed_value(md, v, lit)
-            .map_err(|why| MasterError::Value {
-                var: var.clone(),
-                why,
-            })
-            .map_err(|e| SimFailure {
-                error: Box::new(e),
-                table: table.clone(),
-            })?;
-        let phase = settable_phase(v).ok_or_else(|| SimFailure {
-            error: Box::new(MasterError::Value {
-                var,
-                why: format!(
-                    "the start value cannot be set: {} {} variable",
-                    v.causality,
-                    v.effective_variability()
-                ),
-            }),
-            table: table.clone(),
-        })?;
-        typed.push((v.value_reference, value, phase));
-    }
     let id = md
         .co_simulation
         .as_ref()
         .map_or(name.clone(), |c| c.model_identifier.clone());
-    let init = || -> Result<Instance, FmuError> {
+
+    let (mut rec, mut table) = Recorder::new(&vars);
+    let fail = |e: FmuError, table: Table| SimulateError::Run {
+        error: Box::new(MasterError::Fmu {
+            unit: name.clone(),
+            source: Box::new(e),
+        }),
+        table,
+    };
+    let init = |input: &mut Option<BoundInput>| -> Result<Instance, FmuError> {
         let mut inst = fmu.instantiate(&id, false)?;
         inst.setup_experiment(start, Some(stop), exp.tolerance)?;
         set_values(&mut inst, &typed, Phase::Instantiated)?;
         inst.enter_initialization_mode()?;
         set_values(&mut inst, &typed, Phase::Initialization)?;
+        if let Some(input) = input {
+            input.apply(&mut inst, start, false)?;
+        }
         inst.exit_initialization_mode()?;
         Ok(inst)
     };
-    let mut inst = init().map_err(|e| fail(fmu_err(e), Table::clone(&table)))?;
+    let mut inst = match init(&mut input) {
+        Ok(inst) => inst,
+        Err(e) => return Err(fail(e, table)),
+    };
     if let Err(e) = rec.sample(&mut inst, start, &mut table) {
-        return Err(fail(fmu_err(e), table));
+        return Err(fail(e, table));
     }
-    let total = ((stop - start) / interval).round().max(1.0) as usize;
+    let total = ((stop - start) / output_interval).round().max(1.0) as usize;
     let mut time = start;
-    let mut n_steps = 0usize;
+    // Output intervals done, and steps done within the current one.
+    let (mut n_out, mut j) = (0usize, 0usize);
     let mut end = SimEnd::Completed;
     loop {
         if time > stop || isclose(time, stop) {
             break;
         }
-        let next_regular = start + (n_steps + 1) as f64 * interval;
+        // The output points exactly as fmpy computes them; steps between them by the step size.
+        let next_regular = if j + 1 == substeps {
+            start + (n_out + 1) as f64 * output_interval
+        } else {
+            start + n_out as f64 * output_interval + (j + 1) as f64 * step
+        };
         let mut next = next_regular;
+        if let Some(input) = &input {
+            let event = input.next_event(time);
+            if variable_step && next > event && !isclose(next, event) {
+                next = event;
+            }
+        }
         if next > stop && !isclose(next, stop) {
             if variable_step {
                 next = stop;
@@ -312,8 +422,12 @@ pub fn simulate(
                 break;
             }
         }
-        let h = next - time;
-        match inst.do_step(time, h) {
+        if let Some(input) = &mut input
+            && let Err(e) = input.apply(&mut inst, time, true)
+        {
+            return Err(fail(e, table));
+        }
+        match inst.do_step(time, next - time) {
             Ok(StepOutcome::Ok) => time = next,
             Ok(StepOutcome::Discard {
                 terminated,
@@ -325,31 +439,39 @@ pub fn simulate(
                     terminated,
                 };
                 if let Err(e) = rec.sample(&mut inst, last_successful_time, &mut table) {
-                    return Err(fail(fmu_err(e), table));
+                    return Err(fail(e, table));
                 }
                 break;
             }
-            Err(e) => return Err(fail(fmu_err(e), table)),
+            Err(e) => return Err(fail(e, table)),
         }
-        if let Err(e) = rec.sample(&mut inst, time, &mut table) {
-            return Err(fail(fmu_err(e), table));
+        let regular = isclose(time, next_regular);
+        if regular {
+            j += 1;
+            if j == substeps {
+                (n_out, j) = (n_out + 1, 0);
+            }
         }
-        if isclose(time, next_regular) {
-            n_steps += 1;
+        if (!regular || j == 0 || time > stop || isclose(time, stop))
+            && let Err(e) = rec.sample(&mut inst, time, &mut table)
+        {
+            return Err(fail(e, table));
         }
         if let Some(p) = progress {
-            p(n_steps.min(total), total);
+            p(n_out.min(total), total);
         }
     }
     if let Err(e) = inst.terminate() {
-        return Err(fail(fmu_err(e), table));
+        return Err(fail(e, table));
     }
     Ok(Simulation {
         table,
         start,
         stop,
-        interval,
+        step,
+        output_interval,
         end,
+        missing_inputs: input.map(|i| i.missing).unwrap_or_default(),
     })
 }
 
