@@ -23,6 +23,11 @@ use harness::package::{self, PackageOptions};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
 use harness::{bench, sweep};
 
+/// `--fmu-dir` of the commands that run the study's FMUs (the default study, study, sweep,
+/// bench): each has it as its own field `fmu_dir`, resolved by [`study_fmus`].
+const FMU_DIR_HELP: &str = "Folder with QuadController.fmu and Quadcopter.fmu (default: \
+    target/fmu of the workspace, packaged first when missing or stale).";
+
 #[derive(Parser, Debug)]
 #[command(
     name = "harness",
@@ -40,9 +45,8 @@ struct Cli {
     /// No progress bars or notes (errors are still printed).
     #[arg(long, short, global = true)]
     quiet: bool,
-    /// Folder with QuadController.fmu and Quadcopter.fmu (default: target/fmu of the
-    /// workspace, packaged first when missing or stale).
-    #[arg(long, global = true, value_name = "DIR")]
+    // The default study's (a command that uses FMUs takes its own --fmu-dir).
+    #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
     fmu_dir: Option<PathBuf>,
     /// Output folder of the default study.
     #[arg(long, default_value = "results", value_name = "DIR")]
@@ -94,6 +98,8 @@ struct StudyArgs {
     /// Also write the CSVs, summary.json and figures into this folder.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
+    fmu_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -172,6 +178,8 @@ struct SweepArgs {
     /// The per-run CSV.
     #[arg(long, default_value = "results/sweep.csv")]
     out: PathBuf,
+    #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
+    fmu_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -184,6 +192,8 @@ struct BenchArgs {
     repeat: usize,
     #[arg(long, default_value_t = study::DURATION)]
     stop_time: f64,
+    #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
+    fmu_dir: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -198,6 +208,13 @@ fn main() -> ExitCode {
 }
 
 fn real_main(cli: &Cli) -> Result<ExitCode, String> {
+    if cli.fmu_dir.is_some() && cli.command.is_some() {
+        return Err(
+            "--fmu-dir before a command is the default study's: give it after the \
+            command (harness study --fmu-dir DIR)"
+                .into(),
+        );
+    }
     match &cli.command {
         None => default_study(cli),
         Some(Cmd::Study(a)) => study_cmd(cli, a),
@@ -279,9 +296,10 @@ fn package_fmus(
     Ok(r)
 }
 
-/// The study's FMUs: `--fmu-dir` as given, else target/fmu, packaged first when missing or stale.
-fn study_fmus(cli: &Cli) -> Result<StudyFmus, String> {
-    if let Some(dir) = &cli.fmu_dir {
+/// The study's FMUs: a command's `--fmu-dir` as given, else target/fmu, packaged first when
+/// missing or stale.
+fn study_fmus(cli: &Cli, fmu_dir: Option<&Path>) -> Result<StudyFmus, String> {
+    if let Some(dir) = fmu_dir {
         return Ok(StudyFmus::in_dir(dir));
     }
     let root = package::workspace_root();
@@ -412,7 +430,7 @@ fn finish_study(
 }
 
 fn default_study(cli: &Cli) -> Result<ExitCode, String> {
-    let fmus = study_fmus(cli)?;
+    let fmus = study_fmus(cli, cli.fmu_dir.as_deref())?;
     let mut specs = specs_for(None, None, "default")?;
     for sc in study::SCENARIOS {
         specs.push(RunSpec::new(sc, "mpc", "paper").map_err(|e| e.to_string())?);
@@ -426,7 +444,7 @@ fn default_study(cli: &Cli) -> Result<ExitCode, String> {
 
 fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
     let specs = specs_for(a.scenario, a.controller.as_deref(), &a.tuning)?;
-    let fmus = study_fmus(cli)?;
+    let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
     let results = run_specs(cli, &fmus, &specs, study::DURATION)?;
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -610,7 +628,7 @@ fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
 // ---- sweep / bench --------------------------------------------------------------------------
 
 fn sweep_cmd(cli: &Cli, a: &SweepArgs) -> Result<ExitCode, String> {
-    let fmus = study_fmus(cli)?;
+    let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
     let opts = sweep::SweepOptions {
         runs: a.runs,
         seed: a.seed,
@@ -634,7 +652,7 @@ fn sweep_cmd(cli: &Cli, a: &SweepArgs) -> Result<ExitCode, String> {
 }
 
 fn bench_cmd(cli: &Cli, a: &BenchArgs) -> Result<ExitCode, String> {
-    let fmus = study_fmus(cli)?;
+    let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
     let root = package::workspace_root();
     let python = root.join(".venv/bin/python");
     let cosim = root.join("scripts/cosim.py");

@@ -531,6 +531,28 @@ fn simulate_configuration_errors_write_no_csv() {
     assert_eq!(support::read_csv(&csv).1.len(), 1);
 }
 
+#[test]
+fn fmu_dir_belongs_to_the_commands_that_use_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = path(dir.path());
+    let out = harness(&["--fmu-dir", empty, "study", "--json"]);
+    assert_error(&out, &["--fmu-dir before a command", "after the command"]);
+    let fmu = support::block_fmu(dir.path(), "block");
+    let out = harness(&["simulate", path(&fmu), "--fmu-dir", empty]);
+    assert_eq!(out.status.code(), Some(2), "clap's usage error");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("unexpected argument '--fmu-dir'"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for cmd in [
+        vec!["sweep", "--runs", "1", "--fmu-dir", empty],
+        vec!["bench", "--repeat", "1", "--fmu-dir", empty],
+    ] {
+        assert_error(&harness(&cmd), &["QuadController.fmu", "cannot open"]);
+    }
+}
+
 fn write_system(dir: &Path, extra_gain: &str, connections: &str) -> std::path::PathBuf {
     support::block_fmu(dir, "block");
     let toml = format!(
