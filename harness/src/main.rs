@@ -159,25 +159,43 @@ struct RunArgs {
 
 #[derive(Args, Debug)]
 struct SweepArgs {
-    /// Number of random draws (each flown by every controller).
-    #[arg(long, default_value_t = 20)]
-    runs: usize,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// The sweep definition (TOML, docs/sweeps.md §2) [default: harness/sweeps/default.toml].
+    /// Each option below overrides the file's value of the same name.
+    #[arg(long, value_name = "FILE")]
+    definition: Option<PathBuf>,
+    /// Number of drawn conditions (each flown by every controller).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    runs: Option<i128>,
+    /// Seed of the generator (docs/sweeps.md §3), 0 to 2^64 - 1.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    seed: Option<i128>,
     /// Comma-separated controllers.
-    #[arg(long, default_value = "mpc,mpc_dob,pid,lqr", value_delimiter = ',')]
-    controllers: Vec<String>,
-    #[arg(long, default_value = "default")]
-    tuning: String,
+    #[arg(long, value_name = "LIST")]
+    controllers: Option<String>,
+    /// default or paper.
+    #[arg(long)]
+    tuning: Option<String>,
     /// Length of each run (s).
-    #[arg(long, default_value_t = study::DURATION)]
-    stop_time: f64,
-    /// Relative half-width of the controller-model mismatch factors.
-    #[arg(long, default_value_t = sweep::MISMATCH)]
-    mismatch: f64,
-    /// The per-run CSV.
-    #[arg(long, default_value = "results/sweep.csv")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    stop_time: Option<f64>,
+    /// Half-width of the model-mismatch factors (mismatch.half_width).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    mismatch: Option<f64>,
+    /// Comma-separated wind models to draw from: none, gust, dryden (wind.models).
+    #[arg(long, value_name = "LIST")]
+    wind: Option<String>,
+    /// Worker threads, each with its own FMUs [default: the number of cores].
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    workers: Option<i64>,
+    /// The per-run CSV (docs/sweeps.md §4), one row appended as each run finishes.
+    #[arg(long, default_value = "results/sweep.csv", value_name = "FILE")]
     out: PathBuf,
+    /// Keep the runs already in --out and run only the others (docs/sweeps.md §5).
+    #[arg(long)]
+    resume: bool,
+    /// Print the drawn conditions as JSON lines and exit (runs nothing, needs no FMU).
+    #[arg(long)]
+    list_conditions: bool,
     #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
     fmu_dir: Option<PathBuf>,
 }
@@ -628,26 +646,136 @@ fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
 // ---- sweep / bench --------------------------------------------------------------------------
 
 fn sweep_cmd(cli: &Cli, a: &SweepArgs) -> Result<ExitCode, String> {
-    let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
-    let opts = sweep::SweepOptions {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    // docs/sweeps.md §2: the definition, then the options over it.
+    let path = a
+        .definition
+        .clone()
+        .unwrap_or_else(|| package::workspace_root().join("harness/sweeps/default.toml"));
+    let overrides = sweep::Overrides {
         runs: a.runs,
         seed: a.seed,
-        controllers: a.controllers.iter().map(|c| c.trim().to_string()).collect(),
+        controllers: a.controllers.clone(),
         tuning: a.tuning.clone(),
-        stop: a.stop_time,
+        stop_time: a.stop_time,
         mismatch: a.mismatch,
+        wind: a.wind.clone(),
     };
-    if !(0.0..1.0).contains(&a.mismatch) {
-        return Err(format!("--mismatch {} must be in [0, 1)", a.mismatch));
+    let def = sweep::Definition::load(&path)
+        .and_then(|d| d.with_overrides(&overrides))
+        .map_err(|e| e.to_string())?;
+    if a.list_conditions {
+        let mut stdout = std::io::stdout().lock();
+        for i in 0..def.runs {
+            let c = sweep::generator::conditions(&def, i);
+            writeln!(stdout, "{}", sweep::table::conditions_json(&def, &c))
+                .map_err(|e| e.to_string())?;
+        }
+        return Ok(ExitCode::SUCCESS);
     }
-    let pb = bar(cli, (a.runs * opts.controllers.len()) as u64, "sweep");
-    let tick = || pb.inc(1);
-    let rows = sweep::run(&fmus, &opts, Some(&tick));
+    let workers = match a.workers {
+        Some(n) if n < 1 => return Err(format!("--workers: {n} is out of range (at least 1)")),
+        Some(n) => usize::try_from(n).unwrap_or(usize::MAX),
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
+
+    // docs/sweeps.md §5: the first Ctrl-C stops dispatching (the runs in flight finish and are
+    // written), a second one exits at once; the CSV holds every finished run either way.
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let quiet = cli.quiet;
+    ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        if !quiet {
+            eprintln!(
+                "harness: interrupted: finishing the runs in flight (Ctrl-C again to quit at once)"
+            );
+        }
+    })
+    .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+
+    // docs/sweeps.md §6: n/N and an ETA, as a bar on a terminal, else a line per 10 %.
+    let tty = std::io::stderr().is_terminal();
+    let pb = if cli.quiet || !tty {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+        b.set_style(
+            ProgressStyle::with_template(
+                "sweep [{bar:40}] {pos}/{len} runs, {elapsed_precise}, eta {eta}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let started = std::time::Instant::now();
+    let mut last_tenth = None;
+    let mut progress = |t: sweep::Tally| {
+        if t.done == t.kept {
+            pb.set_length(t.total as u64);
+            pb.set_position(t.done as u64);
+            pb.reset_eta();
+        } else {
+            pb.set_position(t.done as u64);
+        }
+        let tenth = (10 * t.done) / t.total.max(1);
+        if cli.quiet || tty || last_tenth == Some(tenth) {
+            return;
+        }
+        last_tenth = Some(tenth);
+        let elapsed = started.elapsed().as_secs_f64();
+        let ran = t.done - t.kept;
+        let eta = if ran == 0 {
+            "?".to_string()
+        } else {
+            format!("{:.0} s", elapsed / ran as f64 * (t.total - t.done) as f64)
+        };
+        eprintln!(
+            "harness: sweep {}/{} runs, {elapsed:.0} s, eta {eta}",
+            t.done, t.total
+        );
+    };
+    let opts = sweep::ExecOptions {
+        out: &a.out,
+        resume: a.resume,
+        workers,
+        stop: &stop,
+    };
+    if a.resume {
+        note(cli, &format!("resuming {}", a.out.display()));
+    }
+    let report = sweep::execute(&fmus, &def, &opts, &mut progress);
     pb.finish_and_clear();
-    let rows = rows?;
-    sweep::write_csv(&a.out, &rows)?;
-    print!("{}", sweep::summary(&rows, &opts.controllers));
-    note(cli, &format!("per-run metrics in {}", a.out.display()));
+    let report = report.map_err(|e| e.to_string())?;
+    print!(
+        "{}",
+        sweep::table::summary(&report.rows, &report.header, &def)
+    );
+    note(
+        cli,
+        &format!(
+            "{} of {} runs in {} ({} kept, {} run now in {:.1} s on {workers} workers)",
+            report.rows.len(),
+            report.total,
+            a.out.display(),
+            report.kept,
+            report.ran,
+            started.elapsed().as_secs_f64()
+        ),
+    );
+    if report.interrupted {
+        eprintln!(
+            "harness: interrupted: {} of {} runs are in {}; run again with --resume to complete it",
+            report.rows.len(),
+            report.total,
+            a.out.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
