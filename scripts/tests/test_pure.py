@@ -1,5 +1,5 @@
-"""Tests of the scripts that need no FMU: value parsing, the sweep's sampling, the error paths
-of the command lines."""
+"""Tests of the scripts that need no FMU: value parsing and the error paths of the command lines
+(the sweep's generator and definition file: test_sweep_pure.py)."""
 
 import subprocess
 import zipfile
@@ -9,7 +9,6 @@ import pytest
 from fmpy.model_description import Item, ModelVariable, SimpleType
 
 import cosim
-import sweep
 from conftest import PYTHON, SCRIPTS
 from quadfmu.fmu import parse_value
 
@@ -59,36 +58,6 @@ def test_json_record_has_exactly_the_study_fields():
                          "violations_paper", "worst_violation", "effort", "step_us_p50", "step_us_p99",
                          "step_us_max", "solver_failures"]
     assert rec["iae"] is None  # NaN as JSON null, like serde_json
-
-
-def test_sweep_draws_are_deterministic_and_prefix_stable():
-    a = sweep.draw_conditions(8, seed=5)
-    b = sweep.draw_conditions(3, seed=5)
-    assert a == sweep.draw_conditions(8, seed=5)
-    assert a[:3] == b
-    assert a != sweep.draw_conditions(8, seed=6)
-    for c in a:
-        assert c["wind_model"] in ("gust", "dryden")
-        for p in sweep.MISMATCH_PARAMETERS:
-            assert 0.95 <= c[f"f_{p[len('model_'):]}"] <= 1.05
-        if c["wind_model"] == "gust":
-            assert 0.0 <= c["wind_vmax"] <= 25 / 3.6
-            assert c["wind_dir_x"] ** 2 + c["wind_dir_y"] ** 2 == pytest.approx(1.0)
-        else:
-            assert isinstance(c["wind_seed"], int) and 0.0 <= c["wind_intensity"] <= 1.5
-    assert {c["wind_model"] for c in sweep.draw_conditions(40, seed=1)} == {"gust", "dryden"}
-    assert {c["wind_model"] for c in sweep.draw_conditions(10, seed=1, winds=("dryden",))} == {"dryden"}
-    wide = sweep.draw_conditions(50, seed=1, mismatch=0.2)
-    assert max(c["f_m"] for c in wide) > 1.1 and min(c["f_m"] for c in wide) < 0.9
-
-
-def test_sweep_parameters_scale_the_nominal_model():
-    nominal = {p: 1.0 + i for i, p in enumerate(sweep.MISMATCH_PARAMETERS)}
-    cond = sweep.draw_conditions(1, seed=2)[0]
-    p = sweep.params_of(cond, nominal)
-    assert p["wind_model"] == cond["wind_model"]
-    for name in sweep.MISMATCH_PARAMETERS:
-        assert p[name] == nominal[name] * cond[f"f_{name[len('model_'):]}"]
 
 
 def run_script(name, *args, timeout=120):

@@ -2,11 +2,9 @@
 
 import csv
 import json
-import math
 import re
 import subprocess
 import zipfile
-from collections import Counter
 from pathlib import Path
 
 import fmpy
@@ -15,7 +13,6 @@ import pytest
 
 import compare
 import cosim
-import sweep
 from conftest import PYTHON, REPO, SCRIPTS
 from test_fmus import cargo_json
 
@@ -152,42 +149,3 @@ def test_compare_writes_every_figure(fmu_dir, tmp_path):
         assert len(data) > 1000 and data[:8] == b"\x89PNG\r\n\x1a\n", name
     lines = (out / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == len(cosim.SCENARIOS) * (len(cosim.CONTROLLERS) + 1)
-
-
-VOLATILE = {"step_us_p50", "step_us_p99", "step_us_max", "wall_time", "pid", "extractions"}
-
-
-def test_sweep_on_a_local_cluster_equals_serial(fmu_dir):
-    nominal = sweep.nominal_model(fmu_dir)
-    conds = sweep.draw_conditions(8, seed=11)
-    specs = sweep.task_specs(conds, ["mpc"], "default", 2.0, fmu_dir, nominal)
-    distributed = sweep.run_dask(specs, workers=2, progress=False)
-    serial = sweep.run_serial(specs, progress=False)
-    assert len(distributed) == len(serial) == 8
-    assert {r["wind_model"] for r in serial} == {"gust", "dryden"}
-    for a, b in zip(distributed, serial):
-        assert a["error"] == "" and b["error"] == "", (a["error"], b["error"])
-        ka = {k: v for k, v in a.items() if k not in VOLATILE}
-        kb = {k: v for k, v in b.items() if k not in VOLATILE}
-        assert ka == kb
-    # Two worker processes, each extracting the two FMUs once and reusing them for every task.
-    pids = Counter(r["pid"] for r in distributed)
-    assert len(pids) <= 2 and sum(pids.values()) == 8
-    assert all(r["extractions"] == 2 for r in distributed)
-    # The draws matter: different conditions give different results.
-    assert len({r["iae"] for r in serial}) == 8
-
-
-def test_sweep_cli_writes_the_csv_and_summary(fmu_dir, tmp_path):
-    out = tmp_path / "sweep.csv"
-    p = script("sweep.py", "--serial", "--runs", "2", "--controllers", "pid,lqr", "--stop-time", "1",
-               "--seed", "3", "--out", str(out), "--fmu-dir", str(fmu_dir))
-    assert p.returncode == 0, p.stderr
-    with open(out) as f:
-        rows = list(csv.DictReader(f))
-    assert [(r["run"], r["controller"]) for r in rows] == [("0", "pid"), ("0", "lqr"), ("1", "pid"), ("1", "lqr")]
-    for r in rows:
-        assert r["error"] == ""
-        assert math.isfinite(float(r["iae"]))
-    assert "IAE mean" in p.stdout and "pid" in p.stdout and "lqr" in p.stdout
-
