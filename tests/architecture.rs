@@ -7,11 +7,13 @@ use std::process::Command;
 
 use serde_json::Value;
 
-/// Every workspace package's dependencies (all kinds) by name, from `cargo metadata`.
+/// Every workspace package's declared dependencies (all kinds, all platforms) by name, from
+/// `cargo metadata --no-deps`: it reads only the workspace manifests, so it needs neither the
+/// network nor the registry packages of other platforms (CI is offline).
 fn graph() -> HashMap<String, Vec<String>> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
-        .args(["metadata", "--format-version", "1", "--offline"])
+        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("run cargo metadata");
@@ -37,7 +39,8 @@ fn graph() -> HashMap<String, Vec<String>> {
         .collect()
 }
 
-/// `root` and everything it depends on, transitively (crates.io packages included).
+/// `root` and everything it depends on, transitively through the workspace; a registry crate
+/// appears when a workspace crate names it.
 fn closure(g: &HashMap<String, Vec<String>>, root: &str) -> BTreeSet<String> {
     let mut seen = BTreeSet::new();
     let mut todo = vec![root.to_string()];
