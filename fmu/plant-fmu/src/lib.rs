@@ -214,9 +214,14 @@ impl Model for Quadcopter {
             .plant
             .as_mut()
             .ok_or_else(|| StepError::Error("the plant is not initialized".into()))?;
+        // A state that left the numbers is the flight diverging, not the FMU failing: the step
+        // cannot be completed, the instance is sound (fmi2Discard, docs/fmi.md §8).
         self.applied = plant
             .step(&self.s.input, self.s.wind_input, h)
-            .map_err(|e| StepError::Error(e.to_string()))?;
+            .map_err(|e| match e {
+                quad_plant::PlantError::Diverged { .. } => StepError::Discard(e.to_string()),
+                e => StepError::Error(e.to_string()),
+            })?;
         Ok(())
     }
 

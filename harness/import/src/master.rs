@@ -274,6 +274,8 @@ struct Binding {
     src_var: String,
     dst_vr: u32,
     phase: Phase,
+    /// Added to the (Real) value.
+    offset: f64,
 }
 
 struct Unit {
@@ -559,11 +561,19 @@ impl Master {
             }
             let phase = settable_phase(dv)
                 .ok_or_else(|| err(format!("{} is {} and cannot be set", b.to, describe(dv))))?;
+            if b.offset != 0.0 && sv.var_type() != VarType::Real {
+                return Err(err(format!(
+                    "an offset needs Real variables, and {} is {}",
+                    b.from,
+                    describe(sv)
+                )));
+            }
             bindings[di].push(Binding {
                 src: si,
                 src_var: sv.name.clone(),
                 dst_vr: dv.value_reference,
                 phase,
+                offset: b.offset,
             });
         }
 
@@ -693,9 +703,14 @@ impl Master {
                 typed.push((v.value_reference, value, phase));
             }
             for b in &self.bindings[j] {
-                let value = instances[b.src]
+                let value = match instances[b.src]
                     .get_by_name(&b.src_var)
-                    .map_err(MasterError::fmu(&self.units[b.src].name))?;
+                    .map_err(MasterError::fmu(&self.units[b.src].name))?
+                {
+                    // An offset of 0 leaves the value's bits as read.
+                    Value::Real(x) if b.offset != 0.0 => Value::Real(x + b.offset),
+                    v => v,
+                };
                 typed.push((b.dst_vr, value, b.phase));
             }
             let init = || -> Result<Instance, FmuError> {

@@ -10,6 +10,7 @@
 //! connect_by_name = false      # also connect every output to the equally named input of another FMU
 //! connections = ["gain.y -> acc.u", "acc.y -> gain.u"]
 //! bindings = []          # "a.v -> b.p": b's parameter p takes a.v's value after a's initialization
+//!                        # ("a.v -> b.p + 0.5": plus a constant, for Real values)
 //!
 //! [[fmu]]                # in Gauss-Seidel order
 //! name = "gain"
@@ -124,29 +125,68 @@ impl fmt::Display for VarRef {
 }
 
 /// `from -> to`: the output `from` drives the input `to`.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Connection {
     pub from: VarRef,
     pub to: VarRef,
+    /// Added to a Real value on the way (bindings only: `a.x -> b.p + 0.5`): a plant started
+    /// displaced from a controller's reference, say. 0 for connections.
+    pub offset: f64,
 }
 
 impl Connection {
     pub fn new(from: VarRef, to: VarRef) -> Self {
-        Self { from, to }
+        Self {
+            from,
+            to,
+            offset: 0.0,
+        }
     }
 
-    /// Parses `a.x -> b.u`.
+    /// A binding that adds `offset` to the Real value it carries.
+    pub fn with_offset(mut self, offset: f64) -> Self {
+        self.offset = offset;
+        self
+    }
+
+    /// Parses `a.x -> b.u`, optionally followed by `+ c` or `- c` (a finite number).
     pub fn parse(s: &str) -> Result<Self, String> {
         let (a, b) = s
             .split_once("->")
             .ok_or_else(|| format!("connection \"{s}\" is not of the form a.x -> b.u"))?;
-        Ok(Self::new(VarRef::parse(a)?, VarRef::parse(b)?))
+        let (b, offset) = match b.find(['+', '-']) {
+            None => (b, 0.0),
+            Some(i) => {
+                let num = b[i..].replace(char::is_whitespace, "");
+                let offset: f64 = num
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| v.is_finite())
+                    .ok_or_else(|| {
+                        format!(
+                            "connection \"{s}\": \"{}\" is not a finite offset",
+                            b[i..].trim()
+                        )
+                    })?;
+                (&b[..i], offset)
+            }
+        };
+        Ok(Self::new(VarRef::parse(a)?, VarRef::parse(b)?).with_offset(offset))
     }
 }
 
 impl fmt::Display for Connection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} -> {}", self.from, self.to)
+        write!(f, "{} -> {}", self.from, self.to)?;
+        if self.offset != 0.0 {
+            write!(
+                f,
+                " {} {}",
+                if self.offset < 0.0 { "-" } else { "+" },
+                self.offset.abs()
+            )?;
+        }
+        Ok(())
     }
 }
 
