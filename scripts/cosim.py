@@ -31,7 +31,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from quadfmu.fmu import CosimError, ParameterError, Slave, parse_value  # noqa: E402
-from quadfmu.metrics import BOUND_PARAMETERS, METRIC_FIELDS, PAPER_BOUNDS, Bounds, Samples, compute  # noqa: E402
+from quadfmu.metrics import BOUND_PARAMETERS, METRIC_FIELDS, PAPER_BOUNDS, Bounds, Samples, compute, tail_error  # noqa: E402
+from quadfmu.metrics import json_line as metrics_json_line  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_FMU_DIR = REPO / "target" / "fmu"
@@ -97,13 +98,17 @@ class Result:
     #: (t, why) when the run stopped early (diverged), else None.
     diverged: Optional[tuple] = None
 
+    #: The largest position error over the last 5 s (m).
+    tail_err: float = 0.0
+
+    def status(self) -> str:
+        """`completed` or `diverged at T s`, as the harness says it."""
+        return "completed" if self.diverged is None else f"diverged at {self.diverged[0]:.2f} s"
+
     def json_record(self) -> dict:
-        """The `--json` line: exactly these fields, in the harness' order."""
-        rec = {"scenario": self.scenario, "controller": self.controller, "tuning": self.tuning}
-        for k in METRIC_FIELDS:
-            v = self.metrics[k]
-            rec[k] = v if isinstance(v, int) or math.isfinite(v) else None  # serde_json writes null
-        return rec
+        """The `--json` line: exactly the harness' fields, in its order (docs/metrics.md)."""
+        return metrics_json_line(f"paper_{self.scenario}", self.controller, self.tuning,
+                                 self.metrics, self.tail_err, self.status())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -300,6 +305,7 @@ def run(scenario: int, controller: str, params: Optional[Mapping] = None, tuning
             s.terminate()
         rows = np.array(records, dtype=ROW_DTYPE)
         metrics = metrics_of(rows, h, hover, bounds)
+        tail = tail_error(_samples(rows), rows["t"].tolist(), n_steps * h)
         if diverged is not None:
             metrics["iae"] += _held_error_iae(rows, n_steps, h)
         return Result(
@@ -310,6 +316,7 @@ def run(scenario: int, controller: str, params: Optional[Mapping] = None, tuning
             log=ctrl.log_text() + plant.log_text(),
             wall_time=time.perf_counter() - started,
             diverged=diverged,
+            tail_err=tail,
         )
     except CosimError as e:
         if records:

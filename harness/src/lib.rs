@@ -5,5 +5,8 @@
 pub mod bench;
 pub mod figures;
 pub mod package;
+pub mod readme;
+pub mod scenario;
+pub mod scorecard;
 pub mod study;
 pub mod sweep;

@@ -20,8 +20,11 @@ use fmi2_import::master::{End, Master, RunOptions};
 use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
 use fmi2_import::system::{Literal, System, VarRef};
 use harness::package::{self, PackageOptions};
+use harness::scenario::{self, Scenario};
+use harness::{readme, scorecard};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
 use harness::{bench, sweep};
+use std::sync::Arc;
 
 /// `--fmu-dir` of the commands that run the study's FMUs (the default study, study, sweep,
 /// bench): each has it as its own field `fmu_dir`, resolved by [`study_fmus`].
@@ -51,6 +54,10 @@ struct Cli {
     /// Output folder of the default study.
     #[arg(long, default_value = "results", value_name = "DIR")]
     out: PathBuf,
+    /// With the default study: also rewrite the results section of README.md from it and copy
+    /// the figures it shows into docs/figures/.
+    #[arg(long)]
+    update_readme: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -83,21 +90,37 @@ enum Cmd {
 
 #[derive(Args, Debug)]
 struct StudyArgs {
-    /// 1 (drag) or 2 (drag + gust); both if omitted.
-    #[arg(long)]
+    /// Scenario files (docs/scenarios.md); without them and without --suite, the paper's two
+    /// scenarios (harness/scenarios/paper_1.toml and paper_2.toml).
+    #[arg(value_name = "SCENARIO.toml")]
+    files: Vec<PathBuf>,
+    /// Every scenario of the catalogue (harness/scenarios/), with its scorecard.
+    #[arg(long, conflicts_with = "files")]
+    suite: bool,
+    /// Only the paper's scenario 1 (drag) or 2 (drag + gust).
+    #[arg(long, conflicts_with_all = ["files", "suite"])]
     scenario: Option<u32>,
-    /// mpc, mpc_dob, pid or lqr; all if omitted.
+    /// Controllers (comma-separated or repeated); default: the scenario's, else all.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    controller: Vec<String>,
+    /// default or paper; default: the scenario's (default).
     #[arg(long)]
-    controller: Option<String>,
-    /// default or paper.
-    #[arg(long, default_value = "default")]
-    tuning: String,
-    /// One JSON object per line (the fields of `closed_loop --json`) instead of the table.
+    tuning: Option<String>,
+    /// FMU.NAME=VALUE (FMU: controller or plant), repeatable: applied after the scenario's
+    /// values, with the linked quantities kept consistent (docs/scenarios.md).
+    #[arg(long = "set", value_name = "FMU.NAME=VALUE", num_args = 1..)]
+    set: Vec<String>,
+    /// One JSON object per line (docs/metrics.md, "JSON lines") instead of the table.
     #[arg(long)]
     json: bool,
-    /// Also write the CSVs, summary.json and figures into this folder.
+    /// Also write the CSVs, summary.json and figures (and with --suite the scorecard) into
+    /// this folder (default with --suite: results/suite).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Which figures go into --out: all (per scenario and per run), scenarios (Fig. 3 and the
+    /// error plot per scenario) or none; default all, scenarios with --suite.
+    #[arg(long, value_name = "WHICH")]
+    figures: Option<String>,
     #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
     fmu_dir: Option<PathBuf>,
 }
@@ -335,140 +358,255 @@ fn study_fmus(cli: &Cli, fmu_dir: Option<&Path>) -> Result<StudyFmus, String> {
 
 type RunResult = Result<StudyRun, Box<StudyFailure>>;
 
-/// Runs the specs on all cores, each worker with its own opened FMUs.
-fn run_specs(
-    cli: &Cli,
-    fmus: &StudyFmus,
-    specs: &[RunSpec],
-    stop: f64,
-) -> Result<Vec<RunResult>, String> {
-    let system = study::system(fmus, stop);
+/// Runs the specs on all cores, each worker with its own opened FMUs (one master per scenario
+/// system and worker).
+fn run_specs(cli: &Cli, fmus: &StudyFmus, specs: &[RunSpec]) -> Result<Vec<RunResult>, String> {
+    let mut systems: Vec<(String, fmi2_import::system::System)> = Vec::new();
+    for s in specs {
+        if !systems.iter().any(|(n, _)| *n == s.scenario.name) {
+            systems.push((
+                s.scenario.name.clone(),
+                study::system_for(fmus, &s.scenario),
+            ));
+        }
+    }
     // One clear error for a broken FMU, before any worker opens its own copies.
-    drop(Master::new(&system).map_err(|e| e.to_string())?);
-    let steps = system.steps();
-    let pb = bar(cli, (specs.len() * steps) as u64, "study");
+    if let Some((_, sys)) = systems.first() {
+        drop(Master::new(sys).map_err(|e| e.to_string())?);
+    }
+    let total: usize = specs
+        .iter()
+        .map(|s| (s.scenario.duration / s.scenario.step).round() as usize)
+        .sum();
+    let pb = bar(cli, total as u64, "study");
     let tick = |_: usize, _: usize| pb.inc(1);
-    let masters: sweep::PerThread<Result<Master, String>> = sweep::PerThread::default();
+    type Masters = std::collections::HashMap<String, Result<Master, String>>;
+    let masters: sweep::PerThread<Masters> = sweep::PerThread::default();
     let results: Vec<RunResult> = specs
         .par_iter()
         .map(|spec| {
-            masters.with(
-                || Master::new(&system).map_err(|e| e.to_string()),
-                |m| match m {
+            masters.with(Masters::new, |pool| {
+                let name = &spec.scenario.name;
+                let m = pool.entry(name.clone()).or_insert_with(|| {
+                    let sys = &systems
+                        .iter()
+                        .find(|(n, _)| n == name)
+                        .expect("built above")
+                        .1;
+                    Master::new(sys).map_err(|e| e.to_string())
+                });
+                match m {
                     Ok(m) => study::run(m, spec, &[], Some(&tick)),
                     Err(e) => Err(Box::new(StudyFailure {
                         spec: spec.clone(),
                         error: e.clone(),
                         table: Default::default(),
                     })),
-                },
-            )
+                }
+            })
         })
         .collect();
     pb.finish_and_clear();
     Ok(results)
 }
 
+/// The runs of `scenarios` for the chosen controllers and tuning, with the `--set` values.
 fn specs_for(
-    scenario: Option<u32>,
-    controller: Option<&str>,
-    tuning: &str,
+    scenarios: &[Arc<Scenario>],
+    controllers: &[String],
+    tuning: Option<&str>,
+    set: &[(VarRef, Literal)],
 ) -> Result<Vec<RunSpec>, String> {
-    let scenarios: Vec<u32> = scenario.map_or(study::SCENARIOS.to_vec(), |s| vec![s]);
-    let controllers: Vec<&str> = controller.map_or(study::CONTROLLERS.to_vec(), |c| vec![c]);
+    let only = (!controllers.is_empty()).then_some(controllers);
     let mut specs = Vec::new();
     for sc in scenarios {
-        for c in &controllers {
-            specs.push(RunSpec::new(sc, c, tuning).map_err(|e| e.to_string())?);
+        for mut spec in RunSpec::all_of(sc, only, tuning).map_err(|e| e.to_string())? {
+            spec.extra = set.to_vec();
+            specs.push(spec);
         }
     }
     Ok(specs)
 }
 
-/// Splits the results, writes the CSV of every failed run's rows into `out`, returns the errors.
-fn split(results: Vec<RunResult>, out: Option<&Path>) -> (Vec<StudyRun>, Vec<String>) {
+/// Splits the results, writes the CSV of every failed run's rows into `out`.
+fn split(results: Vec<RunResult>, out: Option<&Path>) -> (Vec<StudyRun>, Vec<StudyFailure>) {
     let mut ok = Vec::new();
-    let mut errors = Vec::new();
+    let mut failed = Vec::new();
     for r in results {
         match r {
             Ok(run) => ok.push(run),
             Err(f) => {
-                let mut msg = f.to_string();
                 if let Some(dir) = out {
                     let p = dir.join(format!("{}.csv", f.spec.label()));
-                    match f.table.write_csv(&p) {
-                        Ok(()) => msg.push_str(&format!(
-                            " ({} rows before the failure written to {})",
-                            f.table.rows.len(),
-                            p.display()
-                        )),
-                        Err(e) => msg.push_str(&format!(" (and writing its rows failed: {e})")),
+                    if let Err(e) = f.table.write_csv(&p) {
+                        eprintln!("harness: error: writing the rows of a failed run: {e}");
                     }
                 }
-                errors.push(msg);
+                failed.push(*f);
             }
         }
     }
-    (ok, errors)
+    (ok, failed)
 }
 
 fn finish_study(
     cli: &Cli,
     runs: &[StudyRun],
-    errors: &[String],
+    failed: &[StudyFailure],
     out: Option<&Path>,
     json: bool,
+    scorecard: bool,
+    figures: study::Figures,
 ) -> Result<ExitCode, String> {
     if json {
         let mut stdout = std::io::stdout().lock();
         for r in runs {
             writeln!(stdout, "{}", study::json_line(r)).map_err(|e| e.to_string())?;
         }
+        for f in failed {
+            writeln!(stdout, "{}", study::error_line(f)).map_err(|e| e.to_string())?;
+        }
+    } else if scorecard {
+        print!("{}", scorecard::table(&scorecard::rows(runs, failed)));
     } else {
         print!("{}", study::comparison_table(runs));
     }
     if let Some(dir) = out {
         let sp = spinner(cli, "writing results (CSV, summary.json, figures)");
-        let written = study::write_results(dir, runs);
+        let written = study::write_results(dir, runs, figures).map_err(|e| e.to_string());
+        let card = if scorecard {
+            scorecard::write(dir, &scorecard::rows(runs, failed)).map_err(|e| e.to_string())
+        } else {
+            Ok(Vec::new())
+        };
         sp.finish_and_clear();
-        let written = written?;
-        note(
-            cli,
-            &format!("wrote {} files to {}", written.len(), dir.display()),
-        );
+        let n = written?.len() + card?.len();
+        note(cli, &format!("wrote {n} files to {}", dir.display()));
     }
-    for e in errors {
-        eprintln!("harness: error: {e}");
+    for f in failed {
+        let kept = if out.is_some() {
+            format!(" ({} rows recorded before it kept)", f.table.rows.len())
+        } else {
+            String::new()
+        };
+        eprintln!("harness: error: {f}{kept}");
     }
-    Ok(if errors.is_empty() {
+    Ok(if failed.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
     })
 }
 
+/// The paper's scenario files (harness/scenarios/paper_N.toml), `only` or both.
+fn paper_scenarios(only: Option<u32>) -> Result<Vec<Arc<Scenario>>, String> {
+    let numbers: Vec<u32> = match only {
+        Some(n) if study::SCENARIOS.contains(&n) => vec![n],
+        Some(n) => return Err(format!("--scenario {n}: the paper has scenarios 1 and 2")),
+        None => study::SCENARIOS.to_vec(),
+    };
+    numbers
+        .iter()
+        .map(|n| {
+            Scenario::from_file(&scenario::catalogue_dir().join(format!("paper_{n}.toml")))
+                .map(Arc::new)
+                .map_err(|e| e.to_string())
+        })
+        .collect()
+}
+
 fn default_study(cli: &Cli) -> Result<ExitCode, String> {
     let fmus = study_fmus(cli, cli.fmu_dir.as_deref())?;
-    let mut specs = specs_for(None, None, "default")?;
-    for sc in study::SCENARIOS {
-        specs.push(RunSpec::new(sc, "mpc", "paper").map_err(|e| e.to_string())?);
+    let scenarios = paper_scenarios(None)?;
+    let mut specs = Vec::new();
+    for sc in &scenarios {
+        specs.extend(RunSpec::all_of(sc, None, Some("default")).map_err(|e| e.to_string())?);
+        specs.push(RunSpec::of(sc.clone(), "mpc", Some("paper"), None).map_err(|e| e.to_string())?);
     }
-    specs.sort_by_key(|s| s.scenario);
-    let results = run_specs(cli, &fmus, &specs, study::DURATION)?;
+    let results = run_specs(cli, &fmus, &specs)?;
     std::fs::create_dir_all(&cli.out).map_err(|e| format!("{}: {e}", cli.out.display()))?;
-    let (runs, errors) = split(results, Some(&cli.out));
-    finish_study(cli, &runs, &errors, Some(&cli.out), false)
+    let (runs, failed) = split(results, Some(&cli.out));
+    let code = finish_study(cli, &runs, &failed, Some(&cli.out), false, false, study::Figures::All)?;
+    let md = cli.out.join("RESULTS.md");
+    std::fs::write(&md, readme::section(&runs, &cli.out) + "\n")
+        .map_err(|e| format!("{}: {e}", md.display()))?;
+    if cli.update_readme {
+        if !failed.is_empty() {
+            return Err("the study had errors: README.md left as it was".into());
+        }
+        let root = package::workspace_root();
+        let written = readme::update(
+            &root.join("README.md"),
+            &root.join("docs/figures"),
+            &runs,
+            &cli.out,
+        )
+        .map_err(|e| e.to_string())?;
+        note(cli, &format!("updated README.md and {} figures", written.len() - 1));
+    }
+    Ok(code)
+}
+
+/// `--set FMU.NAME=VALUE` values.
+fn set_values(set: &[String]) -> Result<Vec<(VarRef, Literal)>, String> {
+    set.iter()
+        .map(|s| {
+            let (name, value) = name_value(s)?;
+            let r = VarRef::parse(&name).map_err(|e| format!("--set {s}: {e}"))?;
+            if r.fmu != "controller" && r.fmu != "plant" {
+                return Err(format!(
+                    "--set {s}: the FMU is \"controller\" or \"plant\", not \"{}\"",
+                    r.fmu
+                ));
+            }
+            Ok((r, value))
+        })
+        .collect()
 }
 
 fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
-    let specs = specs_for(a.scenario, a.controller.as_deref(), &a.tuning)?;
+    let scenarios: Vec<Arc<Scenario>> = if a.suite {
+        scenario::catalogue(&scenario::catalogue_dir())
+            .map_err(|e| e.to_string())?
+            .into_iter()
+            .map(Arc::new)
+            .collect()
+    } else if !a.files.is_empty() {
+        a.files
+            .iter()
+            .map(|f| {
+                Scenario::from_file(f)
+                    .map(Arc::new)
+                    .map_err(|e| e.to_string())
+            })
+            .collect::<Result<_, _>>()?
+    } else {
+        paper_scenarios(a.scenario)?
+    };
+    let set = set_values(&a.set)?;
+    let specs = specs_for(&scenarios, &a.controller, a.tuning.as_deref(), &set)?;
     let fmus = study_fmus(cli, a.fmu_dir.as_deref())?;
-    let results = run_specs(cli, &fmus, &specs, study::DURATION)?;
-    if let Some(dir) = &a.out {
+    let out = a
+        .out
+        .clone()
+        .or_else(|| a.suite.then(|| PathBuf::from("results/suite")));
+    if let Some(dir) = &out {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
-    let (runs, errors) = split(results, a.out.as_deref());
-    finish_study(cli, &runs, &errors, a.out.as_deref(), a.json)
+    let figures = match a.figures.as_deref() {
+        None if a.suite => study::Figures::Scenarios,
+        None | Some("all") => study::Figures::All,
+        Some("scenarios") => study::Figures::Scenarios,
+        Some("none") => study::Figures::None,
+        Some(other) => {
+            return Err(format!(
+                "--figures {other}: expected all, scenarios or none"
+            ));
+        }
+    };
+    let results = run_specs(cli, &fmus, &specs)?;
+    let (runs, failed) = split(results, out.as_deref());
+    finish_study(cli, &runs, &failed, out.as_deref(), a.json, a.suite, figures)
 }
 
 // ---- simulate / run / info ------------------------------------------------------------------

@@ -1,37 +1,45 @@
-//! The docs/design.md §7 study through the two FMUs: the system `[controller, plant]` coupled by equal
-//! names (plant outputs `x .. r` -> controller inputs, controller outputs `T, tau_*` -> plant
-//! inputs), Gauss-Seidel with the controller first at `h = 0.01 s` over 10 s, the metrics of
-//! `study-metrics` computed from the recorded rows `k = 0..N-1` exactly as the in-process study
-//! (`quad-controller::study`) computes them from its samples.
+//! Studies through the two FMUs (docs/design.md §7, docs/scenarios.md): the system
+//! `[controller, plant]` coupled by equal names (plant outputs `x .. r` -> controller inputs,
+//! controller outputs `T, tau_*` -> plant inputs), the controller first at the scenario's step
+//! and master algorithm, the metrics of `study-metrics` computed from the recorded rows
+//! `k = 0..N-1` exactly as the in-process study (`quad-sim`) computes them from its samples.
 //!
-//! What the FMUs are told per run: the controller's `controller` (1 mpc, 2 mpc_dob, 3 pid,
-//! 4 lqr) and `tuning` (1 default, 2 paper), the plant's `wind_model` (scenario 1: 1 none,
-//! scenario 2: 3 gust with the plant's default docs/design.md §3 gust). The plant starts at rest at the
-//! controller's reference at the start time (binding `controller.x_ref -> plant.x0`, ...).
+//! What the FMUs are told per run: [`Scenario::overrides`] (the controller and tuning by item
+//! name, the reference, the start, the vehicle, the wind, the file's raw values) and the user's
+//! `--set` values last. The plant starts at the controller's reference at the start time plus
+//! the scenario's offset (the bindings `controller.x_ref -> plant.x0 + dx`, ...).
 //!
 //! Read back after initialization: the enforced bounds (`att_angle_max` .. `dtaup_max`), the
 //! controller's `T_prev0` (the thrust before the start, the hover) and its waypoints (`wp1_x` ..).
 //!
+//! Under a Jacobi master the row of `t_k` holds the controller's outputs of the step at
+//! `t_{k-1}` (it is recorded before anything moves): a sample then pairs the plant's row `k`
+//! with the controller's row `k + 1`, the command computed from that measurement, and the run
+//! takes one step more so the last sample has its command (docs/metrics.md, "Samples").
+//!
 //! Divergence is handled as in the in-process study: a row whose measured state is non-finite
 //! or whose position error exceeds [`DIVERGED_ERR`], or whose command is non-finite, ends the
-//! samples before it; a plant failure mid-run ends them after the row it failed on; the IAE of
-//! a diverged run adds the last error held to the end.
+//! samples before it; a plant that cannot complete its step (fmi2Discard) ends them after the
+//! row it failed on; the IAE of a diverged run adds the last error held to the end. Any other
+//! FMU error is an error of the run: its rows are kept, its status says what failed.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use quad_model::{Bounds, Fields, paper};
-use serde::Serialize;
-use study_metrics::{Metrics, Sample, Violations};
+use study_metrics::{Metrics, Sample, Status, Violations};
 
 use crate::figures::{self, PlotBounds, Trace};
+use crate::scenario::{self, Scenario};
 use fmi2_import::fmu::Value;
 use fmi2_import::master::{End, Master, Progress, RunOptions, RunStats, value_f64};
-use fmi2_import::system::{Literal, System, VarRef};
+use fmi2_import::system::{Algorithm, Literal, System, VarRef};
 use fmi2_import::table::Table;
+use quad_model::{Bounds, Fields, paper};
 
 /// The controller FMU's `controller` items, in order (a test checks them).
 pub const CONTROLLERS: [&str; 5] = ["mpc", "mpc_dob", "pid", "lqr", "se3"];
 pub const TUNINGS: [&str; 2] = ["default", "paper"];
+/// The paper's scenarios, by number (`harness/scenarios/paper_N.toml`).
 pub const SCENARIOS: [u32; 2] = [1, 2];
 /// Scenario length (s) and communication step = controller sample period (s), docs/design.md §7.
 pub const DURATION: f64 = paper::study::DURATION;
@@ -51,7 +59,7 @@ pub fn paper_bounds() -> Bounds {
 fn bound_params() -> impl Iterator<Item = &'static str> {
     Bounds::FIELDS.iter().map(|f| f.name)
 }
-const MAX_WAYPOINTS: usize = 10;
+use scenario::MAX_WAYPOINTS;
 
 /// The two FMU files of the study.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -75,31 +83,51 @@ pub enum StudyError {
     #[error("study: {0}")]
     Spec(String),
     #[error(transparent)]
+    Scenario(#[from] scenario::ScenarioError),
+    #[error(transparent)]
     Master(#[from] fmi2_import::master::MasterError),
 }
 
-/// One run of the study: scenario, controller and tuning by name.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+/// One run of a study: a scenario, a controller, a tuning, a Dryden seed where the scenario
+/// has several, and the user's extra values (`--set`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct RunSpec {
-    pub scenario: u32,
+    pub scenario: Arc<Scenario>,
     pub controller: String,
     pub tuning: String,
+    pub seed: Option<u32>,
+    pub extra: Vec<(VarRef, Literal)>,
 }
 
 impl RunSpec {
+    /// The paper's scenario `n` (`harness/scenarios/paper_N.toml`) with `controller` and
+    /// `tuning`.
     pub fn new(scenario: u32, controller: &str, tuning: &str) -> Result<Self, StudyError> {
         if !SCENARIOS.contains(&scenario) {
             return Err(StudyError::Spec(format!(
                 "scenario {scenario}: expected 1 or 2"
             )));
         }
+        let file = scenario::catalogue_dir().join(format!("paper_{scenario}.toml"));
+        let s = Arc::new(Scenario::from_file(&file)?);
+        Self::of(s, controller, Some(tuning), None)
+    }
+
+    /// A run of `scenario` with `controller`; the tuning is the scenario's unless given.
+    pub fn of(
+        scenario: Arc<Scenario>,
+        controller: &str,
+        tuning: Option<&str>,
+        seed: Option<u32>,
+    ) -> Result<Self, StudyError> {
         if !CONTROLLERS.contains(&controller) {
             return Err(StudyError::Spec(format!(
                 "controller {controller}: expected one of {}",
                 CONTROLLERS.join(", ")
             )));
         }
-        if !TUNINGS.contains(&tuning) {
+        let tuning = tuning.unwrap_or(&scenario.tuning).to_string();
+        if !TUNINGS.contains(&tuning.as_str()) {
             return Err(StudyError::Spec(format!(
                 "tuning {tuning}: expected default or paper"
             )));
@@ -107,48 +135,79 @@ impl RunSpec {
         Ok(Self {
             scenario,
             controller: controller.into(),
-            tuning: tuning.into(),
+            tuning,
+            seed,
+            extra: Vec::new(),
         })
     }
 
-    /// `s1_mpc_default`: file names of the run's outputs.
-    pub fn label(&self) -> String {
-        format!("s{}_{}_{}", self.scenario, self.controller, self.tuning)
+    /// Every run of `scenario`: its controllers (or `only`), one per Dryden seed.
+    pub fn all_of(
+        scenario: &Arc<Scenario>,
+        only: Option<&[String]>,
+        tuning: Option<&str>,
+    ) -> Result<Vec<Self>, StudyError> {
+        let all: Vec<String> = CONTROLLERS.iter().map(|c| c.to_string()).collect();
+        let controllers = only.or(scenario.controllers.as_deref()).unwrap_or(&all);
+        let mut out = Vec::new();
+        for c in controllers {
+            for seed in scenario.seeds() {
+                out.push(Self::of(scenario.clone(), c, tuning, seed)?);
+            }
+        }
+        Ok(out)
     }
 
-    /// The parameter values that select this run.
+    /// `paper_1_mpc_default`, `dryden_light_lqr_default_seed2`: file names of the run's outputs.
+    pub fn label(&self) -> String {
+        let seed = self.seed.map(|s| format!("_seed{s}")).unwrap_or_default();
+        format!(
+            "{}_{}_{}{seed}",
+            self.scenario.name, self.controller, self.tuning
+        )
+    }
+
+    /// The scenario's name, with the seed where it has several.
+    pub fn scenario_label(&self) -> String {
+        match self.seed {
+            Some(s) if self.scenario.seeds().len() > 1 => format!("{}#{s}", self.scenario.name),
+            _ => self.scenario.name.clone(),
+        }
+    }
+
+    /// The parameter values that select this run: the scenario's, the tuning, then `extra`.
     pub fn overrides(&self) -> Vec<(VarRef, Literal)> {
-        // Enumerations by item name: the FMU's modelDescription maps them to values.
-        let wind = if self.scenario == 2 { "gust" } else { "none" };
-        vec![
-            (
-                VarRef::new("controller", "controller"),
-                Literal::Text(self.controller.clone()),
-            ),
-            (
-                VarRef::new("controller", "tuning"),
-                Literal::Text(self.tuning.clone()),
-            ),
-            (
-                VarRef::new("plant", "wind_model"),
-                Literal::Text(wind.into()),
-            ),
-        ]
+        let mut o = self.scenario.overrides(&self.controller, self.seed);
+        o[1].1 = Literal::Text(self.tuning.clone());
+        o.extend(self.extra.iter().cloned());
+        o
     }
 }
 
-/// The study system: `[controller, plant]`, connected by name, 0..stop s at [`STEP`].
+/// The system of the paper's scenarios: `[controller, plant]`, connected by name, 0..stop s at
+/// [`STEP`], Gauss-Seidel, the plant starting at the reference.
 pub fn system(fmus: &StudyFmus, stop: f64) -> System {
     let mut s = System::new(0.0, stop, STEP);
     s.add_fmu("controller", &fmus.controller)
         .add_fmu("plant", &fmus.plant);
     s.connect_by_name = true;
-    for (from, to) in [("x_ref", "x0"), ("y_ref", "y0"), ("z_ref", "z0")] {
-        s.bindings.push(fmi2_import::system::Connection::new(
-            VarRef::new("controller", from),
-            VarRef::new("plant", to),
-        ));
-    }
+    s.bindings = scenario::start_bindings([0.0; 3]);
+    s
+}
+
+/// The system of `scenario`: its duration, step, algorithm and start bindings. A Jacobi run
+/// takes one step more (see the module docs).
+pub fn system_for(fmus: &StudyFmus, scenario: &Scenario) -> System {
+    let extra = match scenario.algorithm {
+        Algorithm::Jacobi => scenario.step,
+        Algorithm::GaussSeidel => 0.0,
+    };
+    let mut s = System::new(0.0, scenario.duration + extra, scenario.step);
+    s.algorithm = scenario.algorithm;
+    s.add_fmu("controller", &fmus.controller)
+        .add_fmu("plant", &fmus.plant);
+    s.connect_by_name = true;
+    s.bindings = scenario.bindings();
     s
 }
 
@@ -185,6 +244,25 @@ pub struct StudyRun {
     /// `Some((t, why))` when the run ended early (see the module docs).
     pub diverged: EarlyEnd,
     pub stats: RunStats,
+    /// The samples the metrics came from (docs/metrics.md, "Samples").
+    pub samples: Vec<Sample>,
+    /// The largest position error over the last `SETTLE_WINDOW` of the run (m).
+    pub tail_err: f64,
+}
+
+impl StudyRun {
+    pub fn status(&self) -> Status {
+        match &self.diverged {
+            None => Status::Completed,
+            Some((t, _)) => Status::Diverged { t: *t },
+        }
+    }
+
+    /// Settled: completed, and the error stayed under `SETTLE_TOLERANCE` over the last
+    /// `SETTLE_WINDOW` (docs/metrics.md, "Settled").
+    pub fn settled(&self) -> bool {
+        self.diverged.is_none() && self.tail_err < study_metrics::SETTLE_TOLERANCE
+    }
 }
 
 /// A run that could not be evaluated; `table` holds the rows recorded before the failure.
@@ -200,7 +278,10 @@ impl std::fmt::Display for StudyFailure {
         write!(
             f,
             "scenario {} {} ({}): {}",
-            self.spec.scenario, self.spec.controller, self.spec.tuning, self.error
+            self.spec.scenario_label(),
+            self.spec.controller,
+            self.spec.tuning,
+            self.error
         )
     }
 }
@@ -251,19 +332,24 @@ fn pos_err(s: &Sample) -> f64 {
 }
 
 /// The samples of the recorded rows, with the in-process study's divergence rules; the second
-/// value is where and why they stopped early.
-pub fn samples_of(t: &Table) -> Result<(Vec<Sample>, EarlyEnd), String> {
+/// value is where and why they stopped early. `lag` is how many rows later the controller's
+/// outputs computed from a row's measurement appear: 0 under Gauss-Seidel (controller first),
+/// 1 under Jacobi (see the module docs); the last `lag` rows then have no sample.
+pub fn samples_of(t: &Table, lag: usize) -> Result<(Vec<Sample>, EarlyEnd), String> {
     let c = Columns::of(t)?;
-    let mut out = Vec::with_capacity(t.rows.len());
-    for row in &t.rows {
+    let n = t.rows.len().saturating_sub(lag);
+    let mut out = Vec::with_capacity(n);
+    for (k, row) in t.rows[..n].iter().enumerate() {
         let time = row[0];
-        let g = |i: usize| row[i];
+        let later = &t.rows[k + lag];
+        // The plant's state from this row, the controller's outputs from `later`.
+        let g = |i: usize| later[i];
         let pos = c.pos_ref.map(|_| 0.0);
         let mut s = Sample {
             t: time,
             pos,
             pos_ref: c.pos_ref.map(g),
-            eta: [g(c.state[6]), g(c.state[7]), g(c.state[8])],
+            eta: [0.0; 3],
             thrust: g(c.cmd[0]),
             tau: [g(c.cmd[1]), g(c.cmd[2]), g(c.cmd[3])],
             phi_star: g(c.star[0]),
@@ -272,7 +358,8 @@ pub fn samples_of(t: &Table) -> Result<(Vec<Sample>, EarlyEnd), String> {
             step_time: g(c.step_time),
             solver_failed: g(c.status[0]) == 2.0 || g(c.status[1]) == 2.0,
         };
-        s.pos = [g(c.state[0]), g(c.state[1]), g(c.state[2])];
+        s.eta = [row[c.state[6]], row[c.state[7]], row[c.state[8]]];
+        s.pos = [row[c.state[0]], row[c.state[1]], row[c.state[2]]];
         let err = pos_err(&s);
         if !c.state.iter().all(|i| row[*i].is_finite()) || err.is_nan() || err > DIVERGED_ERR {
             return Ok((
@@ -318,8 +405,9 @@ pub fn run(
         progress,
         logging: false,
     };
-    // A plant failure mid-run ends the run like a divergence (the in-process study's
-    // "plant: ..."); a controller failure is an error.
+    // A plant that cannot complete its step (fmi2Discard: its state left the numbers) ends the
+    // run like a divergence, as in the in-process study; any other FMU error, or a discard of
+    // the controller, is an error of the run.
     let (table, values, stats, plant_stop) = match master.run(&opts) {
         Ok(out) => {
             let stop = match &out.end {
@@ -341,18 +429,7 @@ pub fn run(
             };
             (out.table, out.probes, out.stats, stop)
         }
-        Err(f) => {
-            let plant_failed = matches!(&*f.error, fmi2_import::master::MasterError::Fmu { unit, .. } if unit == "plant");
-            if !plant_failed || f.table.rows.is_empty() {
-                return Err(fail(f.error.to_string(), f.table));
-            }
-            (
-                f.table,
-                f.probes,
-                RunStats::default(),
-                Some(f.error.to_string()),
-            )
-        }
+        Err(f) => return Err(fail(f.error.to_string(), f.table)),
     };
     if values.len() != probes.len() {
         // The run failed before the probes were read.
@@ -395,7 +472,11 @@ pub fn run(
         Ok(v) => v,
         Err(e) => return Err(fail(e, table)),
     };
-    let (samples, mut diverged) = match samples_of(&table) {
+    let lag = match master.system().algorithm {
+        Algorithm::GaussSeidel => 0,
+        Algorithm::Jacobi => 1,
+    };
+    let (samples, mut diverged) = match samples_of(&table, lag) {
         Ok(v) => v,
         Err(e) => return Err(fail(e, table)),
     };
@@ -406,7 +487,7 @@ pub fn run(
         diverged = Some((t, why));
     }
     let dt = master.system().step;
-    let n_steps = master.system().steps();
+    let n_steps = (spec.scenario.duration / dt).round() as usize;
     let paper = paper_bounds();
     let mut metrics = study_metrics::compute(&samples, dt, hover, &enforced, &paper);
     if diverged.is_some() {
@@ -424,16 +505,37 @@ pub fn run(
         waypoints,
         diverged,
         stats,
+        tail_err: study_metrics::tail_error(
+            &samples,
+            spec.scenario.duration,
+            study_metrics::SETTLE_WINDOW,
+        ),
+        samples,
     })
 }
 
-/// The JSON line of a run: exactly the fields of `closed_loop --json`, in its order.
+/// The JSON line of a run: the fields of `closed_loop --json`, in its order.
 pub fn json_line(r: &StudyRun) -> String {
     study_metrics::json_line(
-        r.spec.scenario,
+        &r.spec.scenario_label(),
         &r.spec.controller,
         &r.spec.tuning,
-        &r.metrics,
+        Some(&r.metrics),
+        Some(r.tail_err),
+        &r.status(),
+    )
+}
+
+/// The JSON line of a run that ended in an error: every metric `null`, the status naming the
+/// FMU, the call and the time.
+pub fn error_line(f: &StudyFailure) -> String {
+    study_metrics::json_line(
+        &f.spec.scenario_label(),
+        &f.spec.controller,
+        &f.spec.tuning,
+        None,
+        None,
+        &Status::Error(f.error.clone()),
     )
 }
 
@@ -485,37 +587,46 @@ pub fn summary_value(r: &StudyRun) -> serde_json::Value {
     v
 }
 
-/// The comparison table, with the paper's Table 3 beside it.
+/// The comparison table, with the paper's Table 3 beside the paper's scenarios.
 pub fn comparison_table(runs: &[StudyRun]) -> String {
     let mut s = String::new();
     s.push_str(&format!(
-        "Through the FMUs (harness, Gauss-Seidel, h = {STEP} s). Paper, Table 3: IAE {} (scenario 1), {} (scenario 2); {:.0} ms per step (MATLAB/YALMIP, i7-3770).\n",
+        "Through the FMUs (harness). Paper, Table 3: IAE {} (scenario 1), {} (scenario 2); {:.0} ms per step (MATLAB/YALMIP, i7-3770).\n",
         PAPER_IAE[0],
         PAPER_IAE[1],
         PAPER_STEP_TIME * 1e3
     ));
+    let width = runs
+        .iter()
+        .map(|r| r.spec.scenario_label().len())
+        .max()
+        .unwrap_or(8)
+        .max(8);
     s.push_str(&format!(
-        "{:<3} {:<8} {:<8} {:>9} {:>9} {:>9} {:>9} {:>6} {:>6} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>5}  {}\n",
-        "sc", "ctrl", "tuning", "IAE", "paper", "RMSE", "max err", "viol", "v.pap", "worst",
-        "effort", "p50 us", "p99 us", "max us", "paper us", "fail", "note"
+        "{:<width$} {:<8} {:<8} {:>9} {:>7} {:>9} {:>9} {:>9} {:>5} {:>5} {:>6} {:>9} {:>9} {:>8} {:>8} {:>9} {:>4}  {}\n",
+        "scenario", "ctrl", "tuning", "IAE", "paper", "RMSE", "max err", "tail err", "settl", "viol",
+        "v.pap", "worst", "effort", "p50 us", "p99 us", "max us", "fail", "status"
     ));
     for r in runs {
         let m = &r.metrics;
-        let paper = PAPER_IAE[(r.spec.scenario as usize).saturating_sub(1).min(1)];
-        let note = r
-            .diverged
-            .as_ref()
-            .map(|(t, w)| format!("diverged at {t:.2} s: {w}"))
-            .unwrap_or_default();
+        let paper = r.spec.scenario.paper.map_or("-".to_string(), |n| {
+            format!("{:.4}", PAPER_IAE[(n as usize - 1).min(1)])
+        });
+        let status = match &r.diverged {
+            Some((t, w)) => format!("diverged at {t:.2} s: {w}"),
+            None => "completed".into(),
+        };
         s.push_str(&format!(
-            "{:<3} {:<8} {:<8} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>6} {:>6} {:>9.2e} {:>9.3} {:>8.0} {:>8.0} {:>9.0} {:>9.0} {:>5}  {}\n",
-            r.spec.scenario,
+            "{:<width$} {:<8} {:<8} {:>9.4} {:>7} {:>9.4} {:>9.4} {:>9.4} {:>5} {:>5} {:>6} {:>9.2e} {:>9.3} {:>8.0} {:>8.0} {:>9.0} {:>4}  {}\n",
+            r.spec.scenario_label(),
             r.spec.controller,
             r.spec.tuning,
             m.iae,
             paper,
             m.rmse,
             m.max_err,
+            r.tail_err,
+            if r.settled() { "yes" } else { "no" },
             m.violations,
             m.violations_paper,
             m.worst_violation,
@@ -523,9 +634,8 @@ pub fn comparison_table(runs: &[StudyRun]) -> String {
             m.step_us_p50,
             m.step_us_p99,
             m.step_us_max,
-            PAPER_STEP_TIME * 1e6,
             m.solver_failures,
-            note
+            status
         ));
     }
     s
@@ -536,77 +646,151 @@ fn plot_bounds(b: &Bounds) -> PlotBounds {
         angle_att: b.angle_att,
         angle_tq: b.angle_tq,
         taup: b.taup,
+        dtaup: b.dtaup,
     }
 }
 
+/// A run drawn in a scenario's main figures; the others (diverged, or off by more than this)
+/// get figures of their own, so they do not set the frame of the rest.
+const FRAMED_MAX_ERR: f64 = 1.0;
+
+fn framed(r: &StudyRun) -> bool {
+    r.diverged.is_none() && r.metrics.max_err <= FRAMED_MAX_ERR
+}
+
+/// The label of a run in a figure: the controller, with the tuning and seed when not default.
+fn trace_label(r: &StudyRun) -> String {
+    let mut l = r.spec.controller.clone();
+    if r.spec.tuning != "default" {
+        l.push_str(&format!(" ({})", r.spec.tuning));
+    }
+    if let Some(seed) = r.spec.seed.filter(|_| r.spec.scenario.seeds().len() > 1) {
+        l.push_str(&format!(" #{seed}"));
+    }
+    l
+}
+
+fn trace(r: &StudyRun) -> Trace<'_> {
+    Trace {
+        label: trace_label(r),
+        controller: r.spec.controller.clone(),
+        table: &r.table,
+    }
+}
+
+/// What [`write_results`] could not do.
+#[derive(Debug, thiserror::Error)]
+pub enum ResultsError {
+    #[error("{path}: {why}")]
+    Io { path: String, why: String },
+    #[error(transparent)]
+    Figure(#[from] figures::FigureError),
+}
+
+fn io_error(path: &Path) -> impl Fn(std::io::Error) -> ResultsError + '_ {
+    move |e| ResultsError::Io {
+        path: path.display().to_string(),
+        why: e.to_string(),
+    }
+}
+
+/// Which figures [`write_results`] draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Figures {
+    /// Per scenario (Fig. 3, the error plot) and per run (Fig. 4, Fig. 5).
+    #[default]
+    All,
+    /// Per scenario only.
+    Scenarios,
+    None,
+}
+
 /// Writes `dir`: one fmpy-format CSV per run (every recorded signal), `summary.json`, and the
-/// figures: Fig. 3 and the error plot per scenario (all runs of the scenario), Fig. 4 and Fig. 5
-/// per run. Returns the files written.
-pub fn write_results(dir: &Path, runs: &[StudyRun]) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+/// figures: Fig. 3 and the error plot per scenario (all runs of the scenario; runs that
+/// diverged or went far off in a Fig. 3 of their own), Fig. 4 and Fig. 5 per run. Returns the
+/// files written.
+pub fn write_results(
+    dir: &Path,
+    runs: &[StudyRun],
+    which: Figures,
+) -> Result<Vec<PathBuf>, ResultsError> {
+    std::fs::create_dir_all(dir).map_err(io_error(dir))?;
     let mut written = Vec::new();
     for r in runs {
         let p = dir.join(format!("{}.csv", r.spec.label()));
-        r.table.write_csv(&p)?;
+        r.table.write_csv(&p).map_err(|why| ResultsError::Io {
+            path: p.display().to_string(),
+            why,
+        })?;
         written.push(p);
     }
     let summary: Vec<serde_json::Value> = runs.iter().map(summary_value).collect();
     let p = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    std::fs::write(&p, text + "\n").map_err(|e| format!("{}: {e}", p.display()))?;
+    let text = serde_json::to_string_pretty(&summary).expect("plain values serialize");
+    std::fs::write(&p, text + "\n").map_err(io_error(&p))?;
     written.push(p);
-    let label = |r: &StudyRun| {
-        if r.spec.tuning == "default" {
-            r.spec.controller.clone()
-        } else {
-            format!("{} ({})", r.spec.controller, r.spec.tuning)
+    if which == Figures::None {
+        return Ok(written);
+    }
+    let mut scenarios: Vec<&str> = Vec::new();
+    for r in runs {
+        if !scenarios.contains(&r.spec.scenario.name.as_str()) {
+            scenarios.push(&r.spec.scenario.name);
         }
-    };
-    let mut scenarios: Vec<u32> = runs.iter().map(|r| r.spec.scenario).collect();
-    scenarios.dedup();
-    scenarios.sort_unstable();
-    scenarios.dedup();
+    }
     for sc in scenarios {
-        let of: Vec<&StudyRun> = runs.iter().filter(|r| r.spec.scenario == sc).collect();
-        let traces: Vec<Trace> = of
-            .iter()
-            .map(|r| Trace {
-                label: label(r),
-                table: &r.table,
-            })
-            .collect();
-        let title = format!("Scenario {sc}");
-        let wp = of.first().map(|r| r.waypoints.clone()).unwrap_or_default();
-        written.push(figures::path_figure(
-            &dir.join(format!("fig3_path_s{sc}.png")),
-            &title,
-            &traces,
-            &wp,
-        )?);
+        let of: Vec<&StudyRun> = runs.iter().filter(|r| r.spec.scenario.name == sc).collect();
+        let title = of[0]
+            .spec
+            .scenario
+            .paper
+            .map_or_else(|| sc.to_string(), |n| format!("Scenario {n} ({sc})"));
+        let wp = of[0].waypoints.clone();
+        let (inside, outside): (Vec<&StudyRun>, Vec<&StudyRun>) =
+            of.iter().partition(|r| framed(r));
+        for (runs, suffix, what) in [
+            (&inside, "", ""),
+            (&outside, "_far", " (diverged or > 1 m off)"),
+        ] {
+            if runs.is_empty() {
+                continue;
+            }
+            let traces: Vec<Trace> = runs.iter().map(|r| trace(r)).collect();
+            written.push(figures::path_figure(
+                &dir.join(format!("fig3_path_{sc}{suffix}.png")),
+                &format!("{title}{what}"),
+                &traces,
+                &wp,
+            )?);
+        }
+        let traces: Vec<Trace> = of.iter().map(|r| trace(r)).collect();
         written.push(figures::error_figure(
-            &dir.join(format!("error_s{sc}.png")),
+            &dir.join(format!("error_{sc}.png")),
             &title,
             &traces,
         )?);
     }
+    if which == Figures::Scenarios {
+        return Ok(written);
+    }
+    let printed = plot_bounds(&paper_bounds());
     for r in runs {
-        let trace = Trace {
-            label: label(r),
-            table: &r.table,
-        };
-        let title = format!("Scenario {} {}", r.spec.scenario, label(r));
+        let t = trace(r);
+        let title = format!("{} {}", r.spec.scenario_label(), trace_label(r));
         let b = plot_bounds(&r.enforced);
         written.push(figures::attitude_figure(
             &dir.join(format!("fig4_attitude_{}.png", r.spec.label())),
             &title,
-            &trace,
+            &t,
             &b,
+            &printed,
         )?);
         written.push(figures::tau_prime_figure(
             &dir.join(format!("fig5_tau_prime_{}.png", r.spec.label())),
             &title,
-            &trace,
+            &t,
             &b,
+            &printed,
         )?);
     }
     Ok(written)
@@ -668,7 +852,7 @@ mod tests {
 
     #[test]
     fn samples_map_the_columns() {
-        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (0.1, 5.0, 2.0)])).unwrap();
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (0.1, 5.0, 2.0)]), 0).unwrap();
         assert!(end.is_none());
         assert_eq!(s.len(), 2);
         assert_eq!(s[1].pos, [0.1, 0.0, 5.0]);
@@ -682,15 +866,16 @@ mod tests {
     #[test]
     fn divergence_ends_the_samples_like_the_in_process_study() {
         // A non-finite state ends them before its row.
-        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (f64::NAN, 4.9, 0.0)])).unwrap();
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (f64::NAN, 4.9, 0.0)]), 0).unwrap();
         assert_eq!(s.len(), 1);
         assert_eq!(end.unwrap().0, STEP);
         // So does a position error above DIVERGED_ERR ...
-        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (2e3, 4.9, 0.0)])).unwrap();
+        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (2e3, 4.9, 0.0)]), 0).unwrap();
         assert_eq!(s.len(), 1);
         assert!(end.unwrap().1.contains("position error"));
         // ... and a non-finite command.
-        let (s, end) = samples_of(&table(&[(0.0, 4.9, 0.0), (0.0, f64::INFINITY, 0.0)])).unwrap();
+        let (s, end) =
+            samples_of(&table(&[(0.0, 4.9, 0.0), (0.0, f64::INFINITY, 0.0)]), 0).unwrap();
         assert_eq!(s.len(), 1);
         assert_eq!(end.unwrap().1, "non-finite command");
     }
@@ -698,13 +883,25 @@ mod tests {
     #[test]
     fn missing_columns_are_named() {
         let t = Table::new(vec!["time".into(), "x".into()]);
-        assert!(samples_of(&t).unwrap_err().contains("no column 'y'"));
+        assert!(samples_of(&t, 0).unwrap_err().contains("no column 'y'"));
+    }
+
+    /// Under Jacobi a sample pairs the plant's row with the controller's next row, and the
+    /// last row has no sample.
+    #[test]
+    fn jacobi_samples_take_the_command_of_the_next_row() {
+        let t = table(&[(0.0, 4.9, 0.0), (0.1, 5.0, 0.0), (0.2, 5.1, 0.0)]);
+        let (s, end) = samples_of(&t, 1).unwrap();
+        assert!(end.is_none());
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[0].pos[0], s[0].thrust), (0.0, 5.0));
+        assert_eq!((s[1].pos[0], s[1].thrust), (0.1, 5.1));
     }
 
     #[test]
     fn specs_select_the_fmu_parameters() {
         let s = RunSpec::new(2, "pid", "paper").unwrap();
-        assert_eq!(s.label(), "s2_pid_paper");
+        assert_eq!(s.label(), "paper_2_pid_paper");
         let o = s.overrides();
         let text = |s: &str| Literal::Text(s.into());
         assert_eq!(o[0], (VarRef::new("controller", "controller"), text("pid")));

@@ -657,7 +657,7 @@ fn study_reports_a_missing_fmu() {
     let out = harness(&["study", "--json", "--fmu-dir", path(dir.path())]);
     assert_error(&out, &["controller: ", "QuadController.fmu", "cannot open"]);
     let out = harness(&["study", "--scenario", "3", "--fmu-dir", path(dir.path())]);
-    assert_error(&out, &["scenario 3: expected 1 or 2"]);
+    assert_error(&out, &["--scenario 3: the paper has scenarios 1 and 2"]);
 }
 
 /// `harness simulate` against `fmpy simulate` on the same FMU: the same CSV, byte for byte.

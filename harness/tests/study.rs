@@ -223,6 +223,137 @@ fn the_study_knows_every_controller_of_the_fmu() {
     assert_eq!(items, harness::study::CONTROLLERS);
 }
 
+/// The modelDescription of tests/c/crafted_plant.c: the Quadcopter variables the study uses.
+fn crafted_plant_xml() -> String {
+    let names = [
+        "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+    ];
+    let mut vars = String::new();
+    for (i, n) in names.iter().enumerate() {
+        vars += &format!(
+            "<ScalarVariable name=\"{n}\" valueReference=\"{i}\" causality=\"output\" variability=\"discrete\" initial=\"calculated\"><Real/></ScalarVariable>\n"
+        );
+    }
+    for (i, n) in names.iter().enumerate() {
+        let start = if *n == "z" { 5 } else { 0 };
+        vars += &format!(
+            "<ScalarVariable name=\"{n}0\" valueReference=\"{}\" causality=\"parameter\" variability=\"fixed\"><Real start=\"{start}\"/></ScalarVariable>\n",
+            12 + i
+        );
+    }
+    for (i, n) in ["T", "tau_phi", "tau_theta", "tau_psi"].iter().enumerate() {
+        vars += &format!(
+            "<ScalarVariable name=\"{n}\" valueReference=\"{}\" causality=\"input\" variability=\"continuous\"><Real start=\"0\"/></ScalarVariable>\n",
+            24 + i
+        );
+    }
+    vars += "<ScalarVariable name=\"wind_model\" valueReference=\"0\" causality=\"parameter\" variability=\"fixed\"><Enumeration declaredType=\"WindModelKind\" start=\"1\"/></ScalarVariable>\n";
+    vars += "<ScalarVariable name=\"fail_step\" valueReference=\"1\" causality=\"parameter\" variability=\"fixed\"><Integer start=\"0\"/></ScalarVariable>\n";
+    let outputs: String = (1..=12)
+        .map(|i| format!("<Unknown index=\"{i}\"/>"))
+        .collect();
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Quadcopter" guid="{{crafted-plant-1}}">
+  <CoSimulation modelIdentifier="Quadcopter" canHandleVariableCommunicationStepSize="true"/>
+  <TypeDefinitions>
+    <SimpleType name="WindModelKind"><Enumeration><Item name="none" value="1"/><Item name="constant" value="2"/><Item name="gust" value="3"/><Item name="dryden" value="4"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+{vars}  </ModelVariables>
+  <ModelStructure><Outputs>{outputs}</Outputs><InitialUnknowns>{outputs}</InitialUnknowns></ModelStructure>
+</fmiModelDescription>
+"#
+    )
+}
+
+/// A plant that returns fmi2Error at its 50th step: the study's JSON line says `error` and
+/// names the plant, the exit code is non-zero, and the 49 rows recorded before the failing step
+/// are kept in the run's CSV, with the row of that step (its measurement and command).
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "release only: cargo test --release -p harness --test study"
+)]
+fn a_failing_plant_is_an_error_and_its_rows_are_kept() {
+    let fmus = fmu_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/crafted_plant.c");
+    let so = dir.path().join("Quadcopter.so");
+    let cc = Command::new("cc")
+        .args(["-shared", "-fPIC", "-O1", "-o"])
+        .arg(&so)
+        .arg(&src)
+        .output()
+        .expect("run cc");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let fmu_dir = dir.path().join("fmus");
+    std::fs::create_dir_all(&fmu_dir).unwrap();
+    std::fs::copy(
+        fmus.join("QuadController.fmu"),
+        fmu_dir.join("QuadController.fmu"),
+    )
+    .unwrap();
+    {
+        use std::io::Write;
+        let f = std::fs::File::create(fmu_dir.join("Quadcopter.fmu")).unwrap();
+        let mut zip = zip::ZipWriter::new(f);
+        let o = zip::write::SimpleFileOptions::default();
+        zip.start_file("modelDescription.xml", o).unwrap();
+        zip.write_all(crafted_plant_xml().as_bytes()).unwrap();
+        zip.start_file("binaries/linux64/Quadcopter.so", o).unwrap();
+        zip.write_all(&std::fs::read(&so).unwrap()).unwrap();
+        zip.finish().unwrap();
+    }
+    let out = dir.path().join("out");
+    let run = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .args([
+            "study",
+            "--quiet",
+            "--json",
+            "--scenario",
+            "1",
+            "--controller",
+            "lqr",
+        ])
+        .args(["--set", "plant.fail_step=50", "--fmu-dir"])
+        .arg(&fmu_dir)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run the harness");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stdout}\n{stderr}");
+    let line: Value = serde_json::from_str(stdout.trim()).expect("one JSON line");
+    let status = line["status"].as_str().unwrap();
+    assert!(
+        status.starts_with("error: ") && status.contains("plant"),
+        "{status}"
+    );
+    assert!(
+        status.contains("fmi2DoStep") && status.contains("0.49"),
+        "{status}"
+    );
+    assert!(line["iae"].is_null(), "an error has no metrics: {line}");
+    assert!(
+        stderr.contains("error") && stderr.contains("plant"),
+        "{stderr}"
+    );
+    let csv = std::fs::read_to_string(out.join("paper_1_lqr_default.csv")).expect("the CSV");
+    // The header, the 49 steps before the failure, and the failing step's row.
+    assert_eq!(
+        csv.lines().count(),
+        1 + 49 + 1,
+        "{}",
+        &csv[..csv.len().min(400)]
+    );
+}
+
 fn harness_cmd(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_harness"))
         .args(args)

@@ -211,6 +211,27 @@ def position_errors(pos: np.ndarray, pos_ref: np.ndarray) -> list:
     return out
 
 
+def tail_error(s: Samples, t: Sequence[float], end: float, window: float = paper.SETTLE_WINDOW) -> float:
+    """The largest position error over the samples of the last `window` s before `end`
+    (study-metrics `tail_error`); 0 if there are none."""
+    errs = position_errors(s.pos, s.pos_ref)
+    return max((e for e, tk in zip(errs, t) if tk >= end - window - 1e-9), default=0.0)
+
+
+def json_line(scenario: str, controller: str, tuning: str, metrics: Optional[dict],
+              tail_err: Optional[float], status: str) -> dict:
+    """The fields of a JSON line (study-metrics `json_line`), in order: a failed run's metrics
+    are None (null); `settled` needs a completed run."""
+    rec = {"scenario": scenario, "controller": controller, "tuning": tuning}
+    for k in METRIC_FIELDS:
+        v = None if metrics is None else metrics[k]
+        rec[k] = v if v is None or isinstance(v, int) or math.isfinite(v) else None
+    rec["tail_err"] = tail_err
+    rec["settled"] = None if tail_err is None else (status == "completed" and tail_err < paper.SETTLE_TOLERANCE)
+    rec["status"] = status
+    return rec
+
+
 def compute(s: Samples, dt: float, hover_thrust: float, enforced: Bounds, paper: Bounds = PAPER_BOUNDS) -> dict:
     """All metrics of a run (study-metrics `compute`), as a dict with METRIC_FIELDS as keys."""
     errs = position_errors(s.pos, s.pos_ref)

@@ -35,5 +35,8 @@ DURATION = STUDY["duration"]
 STEP = STUDY["step"]
 #: Position error (m) beyond which a run counts as diverged.
 DIVERGED_ERR = STUDY["diverged_error"]
+#: A run has settled when its error stays below SETTLE_TOLERANCE (m) over the last SETTLE_WINDOW (s).
+SETTLE_WINDOW = STUDY["settle_window"]
+SETTLE_TOLERANCE = STUDY["settle_tolerance"]
 #: The metrics of a run, in the order of the JSON lines.
 METRIC_FIELDS = tuple(STUDY["metrics"])

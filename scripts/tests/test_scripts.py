@@ -16,7 +16,7 @@ import cosim
 from conftest import PYTHON, REPO, SCRIPTS
 from test_fmus import cargo_json
 
-COMPARED = ("iae", "rmse", "max_err", "violations")
+COMPARED = ("iae", "rmse", "max_err", "violations", "tail_err", "settled", "status")
 
 
 def script(name, *args, timeout=1800):
@@ -34,13 +34,14 @@ def test_cosim_json_equals_harness_study(fmu_dir, tuning):
     ours = [json.loads(x) for x in p.stdout.splitlines()]
     assert len(ours) == len(cosim.SCENARIOS) * len(cosim.CONTROLLERS)
     for rec in ours:
-        assert list(rec) == ["scenario", "controller", "tuning", *cosim.METRIC_FIELDS]
+        assert list(rec) == ["scenario", "controller", "tuning", *cosim.METRIC_FIELDS,
+                             "tail_err", "settled", "status"]
     for rec in ours:
         key = (str(rec["scenario"]), rec["controller"], rec["tuning"])
         assert key in theirs, f"harness study has no run {key}"
         h = theirs[key]
         for f in COMPARED:
-            if isinstance(rec[f], int):
+            if isinstance(rec[f], (int, str, bool)):
                 assert rec[f] == h[f], (key, f, rec[f], h[f])
             else:
                 assert abs(rec[f] - h[f]) <= 1e-9, (key, f, rec[f], h[f])

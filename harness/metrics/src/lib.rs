@@ -250,30 +250,176 @@ pub fn compute(
     }
 }
 
-/// One line of a study's `--json` output: exactly `scenario, controller, tuning` and the
-/// [`Metrics`] fields, in that order. The in-process `closed_loop` example and `harness study`
-/// both print this, so their lines can be compared field by field.
-pub fn json_line(scenario: u32, controller: &str, tuning: &str, m: &Metrics) -> String {
+/// How a run ended, for the `status` field of a JSON line (docs/metrics.md, "Status").
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Completed,
+    /// Stopped early at `t` (s): a non-finite state or command, a position error above the
+    /// divergence bound, or a plant that could not complete its step.
+    Diverged {
+        t: f64,
+    },
+    /// A tool error (an FMU call failed, a parameter was refused): the run is incomplete.
+    Error(String),
+}
+
+impl Status {
+    /// `completed`, `diverged at T s` or `error: ...`.
+    pub fn text(&self) -> String {
+        match self {
+            Status::Completed => "completed".into(),
+            Status::Diverged { t } => format!("diverged at {t:.2} s"),
+            Status::Error(e) => format!("error: {e}"),
+        }
+    }
+}
+
+/// A run settles when its position error stays below [`SETTLE_TOLERANCE`] over the last
+/// [`SETTLE_WINDOW`] of the run (docs/metrics.md, "Settled").
+pub const SETTLE_WINDOW: f64 = quad_model::paper::study::SETTLE_WINDOW;
+pub const SETTLE_TOLERANCE: f64 = quad_model::paper::study::SETTLE_TOLERANCE;
+
+/// The largest position error (m) over the samples of the last `window` seconds before
+/// `end` (the run's stop time); 0 if there are none.
+pub fn tail_error(samples: &[Sample], end: f64, window: f64) -> f64 {
+    samples
+        .iter()
+        .filter(|s| s.t >= end - window - 1e-9)
+        .map(|s| {
+            let d: [f64; 3] = std::array::from_fn(|i| s.pos_ref[i] - s.pos[i]);
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// One line of a study's `--json` output: `scenario, controller, tuning`, the [`Metrics`]
+/// fields (all `null` for a run that ended in an error), `tail_err` and `settled`, then
+/// `status`, in that order. The in-process `closed_loop` example, `harness study` and
+/// `scripts/cosim.py` all print this, so their lines compare field by field.
+pub fn json_line(
+    scenario: &str,
+    controller: &str,
+    tuning: &str,
+    metrics: Option<&Metrics>,
+    tail_err: Option<f64>,
+    status: &Status,
+) -> String {
+    /// The metrics of a run that ended in an error: every field, `null`.
+    #[derive(Serialize, Default)]
+    struct NullMetrics {
+        iae: Option<f64>,
+        rmse: Option<f64>,
+        max_err: Option<f64>,
+        violations: Option<usize>,
+        violations_paper: Option<usize>,
+        worst_violation: Option<f64>,
+        effort: Option<f64>,
+        step_us_p50: Option<f64>,
+        step_us_p99: Option<f64>,
+        step_us_max: Option<f64>,
+        solver_failures: Option<usize>,
+    }
+    #[derive(Serialize)]
+    #[serde(untagged)]
+    enum Fields<'a> {
+        Some(&'a Metrics),
+        None(NullMetrics),
+    }
     #[derive(Serialize)]
     struct Line<'a> {
-        scenario: u32,
+        scenario: &'a str,
         controller: &'a str,
         tuning: &'a str,
         #[serde(flatten)]
-        metrics: &'a Metrics,
+        metrics: Fields<'a>,
+        tail_err: Option<f64>,
+        settled: Option<bool>,
+        status: String,
     }
     serde_json::to_string(&Line {
         scenario,
         controller,
         tuning,
-        metrics: m,
+        metrics: metrics.map_or(Fields::None(NullMetrics::default()), Fields::Some),
+        tail_err,
+        settled: tail_err.map(|e| matches!(status, Status::Completed) && e < SETTLE_TOLERANCE),
+        status: status.text(),
     })
     .expect("plain numbers and strings serialize")
 }
 
+/// The [`Metrics`] fields in the order of the JSON lines (data/paper.toml of `quad-model`).
+pub const METRIC_FIELDS: [&str; 11] = quad_model::paper::study::METRICS;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The JSON line's keys are in the documented order, for a completed and a failed run.
+    #[test]
+    fn json_lines_have_every_field_in_order() {
+        let m = Metrics {
+            iae: 1.0,
+            rmse: 2.0,
+            max_err: 3.0,
+            violations: 4,
+            violations_paper: 5,
+            worst_violation: 6.0,
+            effort: 7.0,
+            step_us_p50: 8.0,
+            step_us_p99: 9.0,
+            step_us_max: 10.0,
+            solver_failures: 11,
+        };
+        let keys = |line: &str| -> Vec<String> {
+            line.trim_matches(['{', '}'])
+                .split(',')
+                .filter_map(|kv| kv.split_once(':'))
+                .map(|(k, _)| k.trim_matches('"').to_string())
+                .collect()
+        };
+        let mut want: Vec<&str> = vec!["scenario", "controller", "tuning"];
+        want.extend(METRIC_FIELDS);
+        want.extend(["tail_err", "settled", "status"]);
+        let ok = json_line(
+            "s",
+            "mpc",
+            "default",
+            Some(&m),
+            Some(0.001),
+            &Status::Completed,
+        );
+        assert_eq!(keys(&ok), want);
+        assert!(
+            ok.ends_with("\"tail_err\":0.001,\"settled\":true,\"status\":\"completed\"}"),
+            "{ok}"
+        );
+        let err = json_line(
+            "s",
+            "mpc",
+            "default",
+            None,
+            None,
+            &Status::Error("plant: boom".into()),
+        );
+        assert_eq!(keys(&err), want);
+        assert!(
+            err.contains("\"iae\":null") && err.contains("\"status\":\"error: plant: boom\""),
+            "{err}"
+        );
+        let div = json_line(
+            "s",
+            "mpc",
+            "default",
+            Some(&m),
+            Some(0.001),
+            &Status::Diverged { t: 3.5 },
+        );
+        assert!(
+            div.contains("\"settled\":false") && div.contains("diverged at 3.50 s"),
+            "{div}"
+        );
+    }
 
     fn bounds() -> Bounds {
         Bounds {
@@ -300,35 +446,21 @@ mod tests {
     }
 
     #[test]
-    fn json_line_has_exactly_the_study_fields_in_order() {
+    fn json_line_numbers_are_the_metrics() {
         let s: Vec<Sample> = (0..10).map(hover).collect();
         let m = compute(&s, 0.01, 4.905, &bounds(), &bounds());
-        let line = json_line(2, "mpc", "default", &m);
-        let keys: Vec<&str> = line
-            .split('"')
-            .skip(1)
-            .step_by(2)
-            .filter(|k| !k.is_empty())
-            .collect();
-        let want = [
-            "scenario",
-            "controller",
+        let line = json_line(
+            "paper_2",
             "mpc",
-            "tuning",
             "default",
-            "iae",
-            "rmse",
-            "max_err",
-            "violations",
-            "violations_paper",
-            "worst_violation",
-            "effort",
-            "step_us_p50",
-            "step_us_p99",
-            "step_us_max",
-            "solver_failures",
-        ];
-        assert_eq!(keys, want);
+            Some(&m),
+            Some(0.0),
+            &Status::Completed,
+        );
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(v["scenario"], "paper_2");
+        assert_eq!(v["iae"].as_f64(), Some(m.iae));
+        assert_eq!(v["solver_failures"].as_u64(), Some(0));
     }
 
     #[test]

@@ -237,7 +237,20 @@ fn real_main() -> Result<(), String> {
 }
 
 fn json_line(r: &RunResult, tuning: &str) -> String {
-    study_metrics::json_line(r.scenario.number(), r.kind.name(), tuning, &r.metrics)
+    let status = match &r.diverged {
+        None => study_metrics::Status::Completed,
+        Some((t, _)) => study_metrics::Status::Diverged { t: *t },
+    };
+    let tail =
+        study_metrics::tail_error(&r.samples, quad_sim::DURATION, study_metrics::SETTLE_WINDOW);
+    study_metrics::json_line(
+        &format!("paper_{}", r.scenario.number()),
+        r.kind.name(),
+        tuning,
+        Some(&r.metrics),
+        Some(tail),
+        &status,
+    )
 }
 
 fn print_table(results: &[RunResult], tuning: &str) {
