@@ -21,9 +21,9 @@ use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
 use fmi2_import::system::{Literal, System, VarRef};
 use harness::package::{self, PackageOptions};
 use harness::scenario::{self, Scenario};
-use harness::{readme, scorecard};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
 use harness::{bench, sweep};
+use harness::{readme, scorecard};
 use std::sync::Arc;
 
 /// `--fmu-dir` of the commands that run the study's FMUs (the default study, study, sweep,
@@ -123,6 +123,10 @@ struct StudyArgs {
     figures: Option<String>,
     #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
     fmu_dir: Option<PathBuf>,
+    /// With --suite: also rewrite the suite section of README.md (the scorecard, the wall time)
+    /// and copy scorecard.png into docs/figures/.
+    #[arg(long, requires = "suite")]
+    update_readme: bool,
 }
 
 #[derive(Args, Debug)]
@@ -526,7 +530,15 @@ fn default_study(cli: &Cli) -> Result<ExitCode, String> {
     let results = run_specs(cli, &fmus, &specs)?;
     std::fs::create_dir_all(&cli.out).map_err(|e| format!("{}: {e}", cli.out.display()))?;
     let (runs, failed) = split(results, Some(&cli.out));
-    let code = finish_study(cli, &runs, &failed, Some(&cli.out), false, false, study::Figures::All)?;
+    let code = finish_study(
+        cli,
+        &runs,
+        &failed,
+        Some(&cli.out),
+        false,
+        false,
+        study::Figures::All,
+    )?;
     let md = cli.out.join("RESULTS.md");
     std::fs::write(&md, readme::section(&runs, &cli.out) + "\n")
         .map_err(|e| format!("{}: {e}", md.display()))?;
@@ -542,7 +554,10 @@ fn default_study(cli: &Cli) -> Result<ExitCode, String> {
             &cli.out,
         )
         .map_err(|e| e.to_string())?;
-        note(cli, &format!("updated README.md and {} figures", written.len() - 1));
+        note(
+            cli,
+            &format!("updated README.md and {} figures", written.len() - 1),
+        );
     }
     Ok(code)
 }
@@ -604,9 +619,51 @@ fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
             ));
         }
     };
+    let started = std::time::Instant::now();
     let results = run_specs(cli, &fmus, &specs)?;
+    let wall = started.elapsed().as_secs_f64();
     let (runs, failed) = split(results, out.as_deref());
-    finish_study(cli, &runs, &failed, out.as_deref(), a.json, a.suite, figures)
+    let code = finish_study(
+        cli,
+        &runs,
+        &failed,
+        out.as_deref(),
+        a.json,
+        a.suite,
+        figures,
+    )?;
+    if a.suite {
+        note(
+            cli,
+            &format!(
+                "the suite: {} runs in {wall:.0} s with {} worker threads",
+                specs.len(),
+                rayon::current_num_threads()
+            ),
+        );
+    }
+    if a.update_readme {
+        if !failed.is_empty() {
+            return Err("the suite had errors: README.md left as it was".into());
+        }
+        let dir = out
+            .as_deref()
+            .ok_or("--update-readme: the suite has no output folder")?;
+        let root = package::workspace_root();
+        let written = readme::update_suite(
+            &root.join("README.md"),
+            &root.join("docs/figures"),
+            &scorecard::rows(&runs, &failed),
+            (wall, rayon::current_num_threads()),
+            dir,
+        )
+        .map_err(|e| e.to_string())?;
+        note(
+            cli,
+            &format!("updated README.md and {} figure", written.len() - 1),
+        );
+    }
+    Ok(code)
 }
 
 // ---- simulate / run / info ------------------------------------------------------------------

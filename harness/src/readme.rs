@@ -5,11 +5,27 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::scorecard::{ScoreRow, markdown};
 use crate::study::{PAPER_IAE, PAPER_STEP_TIME, StudyRun};
 
-/// The markers around the generated section in README.md.
-pub const BEGIN: &str = "<!-- BEGIN generated: results (cargo run --release -p harness -- --update-readme) -->";
-pub const END: &str = "<!-- END generated: results -->";
+/// The markers around a generated section of README.md: `name` and the command that writes it.
+pub fn begin(name: &str, command: &str) -> String {
+    format!("<!-- BEGIN generated: {name} ({command}) -->")
+}
+pub fn end(name: &str) -> String {
+    format!("<!-- END generated: {name} -->")
+}
+
+/// The main command's section: its name and the command that writes it.
+pub const RESULTS: (&str, &str) = (
+    "results",
+    "cargo run --release -p harness -- --update-readme",
+);
+/// The suite's section.
+pub const SUITE: (&str, &str) = (
+    "suite",
+    "cargo run --release -p harness -- study --suite --update-readme",
+);
 
 /// What could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -49,7 +65,9 @@ fn shown(runs: &[StudyRun], results: &Path) -> Vec<Shown> {
         );
         push(
             format!("fig3_path_{sc}_far.png"),
-            format!("Scenario {n}: the runs that went more than 1 m off (the `paper` tuning), in a frame of their own"),
+            format!(
+                "Scenario {n}: the runs that went more than 1 m off (the `paper` tuning), in a frame of their own"
+            ),
         );
         push(
             format!("error_{sc}.png"),
@@ -57,11 +75,15 @@ fn shown(runs: &[StudyRun], results: &Path) -> Vec<Shown> {
         );
         push(
             format!("fig4_attitude_{sc}_mpc_dob_default.png"),
-            format!("Scenario {n}, paper Fig. 4, `mpc_dob`: the angles against the flat references and the planned angles, with the bounds named"),
+            format!(
+                "Scenario {n}, paper Fig. 4, `mpc_dob`: the angles against the flat references and the planned angles, with the bounds named"
+            ),
         );
         push(
             format!("fig5_tau_prime_{sc}_mpc_dob_default.png"),
-            format!("Scenario {n}, paper Fig. 5, `mpc_dob`: `tau'` and its per-step change against their bounds (enforced, and Table 1 where it differs)"),
+            format!(
+                "Scenario {n}, paper Fig. 5, `mpc_dob`: `tau'` and its per-step change against their bounds (enforced, and Table 1 where it differs)"
+            ),
         );
     }
     let _ = runs;
@@ -71,7 +93,7 @@ fn shown(runs: &[StudyRun], results: &Path) -> Vec<Shown> {
 /// The generated section: the study's table and the figure thumbnails (paths relative to the
 /// repository root).
 pub fn section(runs: &[StudyRun], results: &Path) -> String {
-    let mut s = format!("{BEGIN}\n");
+    let mut s = format!("{}\n", begin(RESULTS.0, RESULTS.1));
     s.push_str(&format!(
         "\nThe paper's two scenarios through the FMUs (`cargo run --release -p harness`; Gauss-Seidel, \
          10 s at 0.01 s, start at rest). Paper, Table 3: IAE {} and {}, {:.0} ms per step.\n\n",
@@ -88,7 +110,10 @@ pub fn section(runs: &[StudyRun], results: &Path) -> String {
         };
         s.push_str(&format!(
             "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {} / {} | {} | {} |\n",
-            r.spec.scenario.paper.map_or(r.spec.scenario_label(), |n| n.to_string()),
+            r.spec
+                .scenario
+                .paper
+                .map_or(r.spec.scenario_label(), |n| n.to_string()),
             r.spec.controller,
             r.spec.tuning,
             m.iae,
@@ -108,8 +133,66 @@ pub fn section(runs: &[StudyRun], results: &Path) -> String {
         ));
     }
     s.push('\n');
-    s.push_str(END);
+    s.push_str(&end(RESULTS.0));
     s
+}
+
+/// The suite's section: the scorecard as Markdown, its PNG and the wall time of the run.
+pub fn suite_section(rows: &[ScoreRow], wall_s: f64, workers: usize) -> String {
+    let runs: usize = rows.iter().map(|r| r.runs).sum();
+    let scenarios = rows
+        .iter()
+        .map(|r| &r.scenario)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    format!(
+        "{}\n\n`harness study --suite`: {scenarios} scenarios, {runs} runs through the FMUs, \
+         {wall_s:.0} s wall time with {workers} worker threads. Each cell: the mean IAE (m s, over \
+         the scenario's duration; the paper's 10 s window for its own scenarios), bold the best \
+         of the row; V: samples breaking an enforced bound, F: failed solves, \"not settled\": \
+         the error over the last 5 s exceeded 2 cm (docs/metrics.md, \"Scorecard\").\n\n{}\n\
+         <a href=\"docs/figures/scorecard.png\"><img src=\"docs/figures/scorecard.png\" \
+         width=\"720\"></a>\n\n{}",
+        begin(SUITE.0, SUITE.1),
+        markdown(rows),
+        end(SUITE.0)
+    )
+}
+
+/// Replaces the section `name` of `readme` (between its markers) with `section`.
+fn replace_section(readme: &Path, name: &str, section: &str) -> Result<(), ReadmeError> {
+    let text = std::fs::read_to_string(readme).map_err(err(readme))?;
+    let b_mark = format!("<!-- BEGIN generated: {name} ");
+    let e_mark = end(name);
+    let fail = |why: String| ReadmeError {
+        path: readme.display().to_string(),
+        why,
+    };
+    let (Some(b), Some(e)) = (text.find(&b_mark), text.find(&e_mark)) else {
+        return Err(fail(format!(
+            "no section between \"{b_mark}...\" and \"{e_mark}\""
+        )));
+    };
+    if e < b {
+        return Err(fail(format!("\"{e_mark}\" comes before its BEGIN marker")));
+    }
+    let new = format!("{}{}{}", &text[..b], section, &text[e + e_mark.len()..]);
+    std::fs::write(readme, new).map_err(err(readme))
+}
+
+/// Rewrites the suite's section and copies `scorecard.png` from `dir` into `figures`.
+pub fn update_suite(
+    readme: &Path,
+    figures: &Path,
+    rows: &[ScoreRow],
+    (wall_s, workers): (f64, usize),
+    dir: &Path,
+) -> Result<Vec<PathBuf>, ReadmeError> {
+    replace_section(readme, SUITE.0, &suite_section(rows, wall_s, workers))?;
+    std::fs::create_dir_all(figures).map_err(err(figures))?;
+    let dst = figures.join("scorecard.png");
+    std::fs::copy(dir.join("scorecard.png"), &dst).map_err(err(&dst))?;
+    Ok(vec![readme.to_path_buf(), dst])
 }
 
 /// Rewrites the section of `readme` between the markers and copies the figures it shows from
@@ -120,20 +203,7 @@ pub fn update(
     runs: &[StudyRun],
     results: &Path,
 ) -> Result<Vec<PathBuf>, ReadmeError> {
-    let text = std::fs::read_to_string(readme).map_err(err(readme))?;
-    let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
-        return Err(ReadmeError {
-            path: readme.display().to_string(),
-            why: format!("no section between \"{BEGIN}\" and \"{END}\""),
-        });
-    };
-    let new = format!(
-        "{}{}{}",
-        &text[..b],
-        section(runs, results),
-        &text[e + END.len()..]
-    );
-    std::fs::write(readme, new).map_err(err(readme))?;
+    replace_section(readme, RESULTS.0, &section(runs, results))?;
     std::fs::create_dir_all(figures).map_err(err(figures))?;
     let mut written = vec![readme.to_path_buf()];
     for f in shown(runs, results) {
@@ -142,4 +212,33 @@ pub fn update(
         written.push(dst);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_section_is_replaced_between_its_markers_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let readme = dir.path().join("README.md");
+        let text = format!(
+            "intro\n{}\nold results\n{}\nmiddle\n{}\nold suite\n{}\nend\n",
+            begin(RESULTS.0, RESULTS.1),
+            end(RESULTS.0),
+            begin(SUITE.0, SUITE.1),
+            end(SUITE.0)
+        );
+        std::fs::write(&readme, &text).unwrap();
+        let new = format!("{}\nnew suite\n{}", begin(SUITE.0, SUITE.1), end(SUITE.0));
+        replace_section(&readme, SUITE.0, &new).unwrap();
+        let got = std::fs::read_to_string(&readme).unwrap();
+        assert_eq!(got, text.replace("old suite", "new suite"));
+        // Replacing again gives the same file: the markers survive.
+        replace_section(&readme, SUITE.0, &new).unwrap();
+        assert_eq!(std::fs::read_to_string(&readme).unwrap(), got);
+        std::fs::write(&readme, "no markers\n").unwrap();
+        let e = replace_section(&readme, RESULTS.0, "x").unwrap_err();
+        assert!(e.to_string().contains("no section"), "{e}");
+    }
 }

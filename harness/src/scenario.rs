@@ -73,6 +73,7 @@ struct WindFile {
 #[serde(deny_unknown_fields)]
 struct ScenarioFile {
     description: String,
+    group: String,
     duration: Option<f64>,
     step: Option<f64>,
     algorithm: Option<String>,
@@ -116,12 +117,18 @@ pub enum Wind {
     },
 }
 
+/// What a scenario tests (docs/scenarios.md): the paper's own runs, other paths near the
+/// bounds, start perturbations, winds, a vehicle unlike the model, another master.
+pub const GROUPS: [&str; 6] = ["paper", "path", "perturbation", "wind", "vehicle", "master"];
+
 /// One parsed scenario file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// The file stem: the scenario's name in tables and JSON lines.
     pub name: String,
     pub description: String,
+    /// One of [`GROUPS`]: what the scenario tests, for the scorecard's summary.
+    pub group: String,
     pub file: Option<PathBuf>,
     /// Run length (s) and communication step (s).
     pub duration: f64,
@@ -201,6 +208,13 @@ impl Scenario {
         {
             return Err(format!("paper = {n}: the paper has scenarios 1 and 2"));
         }
+        if !GROUPS.contains(&f.group.as_str()) {
+            return Err(format!(
+                "group = \"{}\": one of {}",
+                f.group,
+                GROUPS.join(", ")
+            ));
+        }
         let waypoints = reference(&f.reference, duration)?;
         let vec3 = |what: &str, v: Option<[f64; 3]>, scale: f64| match v {
             None => Ok([0.0; 3]),
@@ -222,6 +236,7 @@ impl Scenario {
         Ok(Scenario {
             name: name.to_string(),
             description: f.description,
+            group: f.group,
             file: None,
             duration,
             step,
@@ -564,7 +579,7 @@ mod tests {
     fn linked_quantities_follow_the_factors() {
         let s = Scenario::from_toml(
             "heavy",
-            "description = \"x\"\n[vehicle]\nmass_factor = 1.05\n[start]\noffset = [0, 0, 1]\n",
+            "description = \"x\"\ngroup = \"path\"\n[vehicle]\nmass_factor = 1.05\n[start]\noffset = [0, 0, 1]\n",
         )
         .unwrap();
         let o = s.overrides("mpc", None);
@@ -589,22 +604,39 @@ mod tests {
     #[test]
     fn bad_files_name_the_key() {
         let bad = [
-            ("description = \"x\"\nduraton = 3", "duraton"),
-            ("description = \"x\"\n[wind]\nmodel = \"storm\"", "storm"),
             (
-                "description = \"x\"\n[wind]\nmodel = \"constant\"",
+                "description = \"x\"\ngroup = \"path\"\nduraton = 3",
+                "duraton",
+            ),
+            (
+                "description = \"x\"\ngroup = \"weather\"",
+                "group = \"weather\"",
+            ),
+            ("description = \"x\"", "group"),
+            (
+                "description = \"x\"\ngroup = \"path\"\n[wind]\nmodel = \"storm\"",
+                "storm",
+            ),
+            (
+                "description = \"x\"\ngroup = \"path\"\n[wind]\nmodel = \"constant\"",
                 "wind.speed",
             ),
             (
-                "description = \"x\"\n[reference]\npath = \"waypoints\"",
+                "description = \"x\"\ngroup = \"path\"\n[reference]\npath = \"waypoints\"",
                 "waypoints and times",
             ),
             (
-                "description = \"x\"\n[vehicle]\nmass_factor = -1",
+                "description = \"x\"\ngroup = \"path\"\n[vehicle]\nmass_factor = -1",
                 "mass_factor",
             ),
-            ("description = \"x\"\n[plant]\nm = [1, 2]", "[plant] m"),
-            ("description = \"x\"\nalgorithm = \"euler\"", "algorithm"),
+            (
+                "description = \"x\"\ngroup = \"path\"\n[plant]\nm = [1, 2]",
+                "[plant] m",
+            ),
+            (
+                "description = \"x\"\ngroup = \"path\"\nalgorithm = \"euler\"",
+                "algorithm",
+            ),
         ];
         for (text, needle) in bad {
             let e = Scenario::from_toml("bad", text).unwrap_err();
@@ -617,7 +649,7 @@ mod tests {
         for path in ["figure8", "helix", "hover"] {
             let s = Scenario::from_toml(
                 "p",
-                &format!("description = \"x\"\nduration = 20\n[reference]\npath = \"{path}\"\n"),
+                &format!("description = \"x\"\ngroup = \"path\"\nduration = 20\n[reference]\npath = \"{path}\"\n"),
             )
             .unwrap();
             let (wp, t) = s.waypoints.unwrap();

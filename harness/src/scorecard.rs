@@ -14,6 +14,8 @@ use crate::study::{CONTROLLERS, StudyFailure, StudyRun};
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScoreRow {
     pub scenario: String,
+    /// The scenario's group (docs/scenarios.md).
+    pub group: String,
     pub controller: String,
     pub tuning: String,
     /// Runs aggregated (the scenario's seeds).
@@ -36,6 +38,14 @@ pub struct ScoreRow {
 
 /// The rows, in the order of the runs (scenario, then controller).
 pub fn rows(runs: &[StudyRun], failed: &[StudyFailure]) -> Vec<ScoreRow> {
+    let group_of = |name: &str| {
+        runs.iter()
+            .map(|r| &r.spec)
+            .chain(failed.iter().map(|f| &f.spec))
+            .find(|s| s.scenario.name == name)
+            .map(|s| s.scenario.group.clone())
+            .unwrap_or_default()
+    };
     let mut keys: Vec<(String, String, String)> = Vec::new();
     let key = |s: &crate::study::RunSpec| {
         (
@@ -82,6 +92,7 @@ pub fn rows(runs: &[StudyRun], failed: &[StudyFailure]) -> Vec<ScoreRow> {
                 violations_paper: ok.iter().map(|r| r.metrics.violations_paper).sum(),
                 solver_failures: ok.iter().map(|r| r.metrics.solver_failures).sum(),
                 status: status.into(),
+                group: group_of(&scenario),
                 scenario,
                 controller,
                 tuning,
@@ -148,6 +159,148 @@ pub fn table(rows: &[ScoreRow]) -> String {
             r.status
         ));
     }
+    s.push_str("\nper controller: scenarios flown clean (completed, settled, no enforced violation, no failed solve); mean IAE over the perturbation and wind scenarios\n");
+    for c in summary(rows) {
+        s.push_str(&format!(
+            "  {:<16} clean {:>2}/{:<2}  mean IAE {} over {}\n",
+            c.column,
+            c.clean,
+            c.cases,
+            opt(c.mean_iae, 4),
+            c.mean_cases
+        ));
+    }
+    s
+}
+
+impl ScoreRow {
+    /// Completed, settled, no enforced violation, no failed solve (docs/metrics.md, "Scorecard").
+    pub fn clean(&self) -> bool {
+        self.status == "completed"
+            && self.settled
+            && self.violations == 0
+            && self.solver_failures == 0
+    }
+
+    /// The controller's column label: its name, with the tuning unless it is `default`.
+    pub fn column(&self) -> String {
+        if self.tuning == "default" {
+            self.controller.clone()
+        } else {
+            format!("{} ({})", self.controller, self.tuning)
+        }
+    }
+}
+
+/// The groups whose mean IAE the summary compares (issue: "the perturbation and wind cases").
+pub const SUMMARY_GROUPS: [&str; 2] = ["perturbation", "wind"];
+
+/// One controller over the whole suite.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    pub column: String,
+    /// Scenarios flown clean ([`ScoreRow::clean`]) of those flown.
+    pub clean: usize,
+    pub cases: usize,
+    /// Mean IAE over the scenarios of [`SUMMARY_GROUPS`] (`None` if one of them has no IAE).
+    pub mean_iae: Option<f64>,
+    pub mean_cases: usize,
+}
+
+/// Per controller column, in the order of the rows.
+pub fn summary(rows: &[ScoreRow]) -> Vec<Summary> {
+    let mut cols: Vec<String> = Vec::new();
+    for r in rows {
+        if !cols.contains(&r.column()) {
+            cols.push(r.column());
+        }
+    }
+    cols.into_iter()
+        .map(|column| {
+            let mine: Vec<&ScoreRow> = rows.iter().filter(|r| r.column() == column).collect();
+            let pw: Vec<&ScoreRow> = mine
+                .iter()
+                .copied()
+                .filter(|r| SUMMARY_GROUPS.contains(&r.group.as_str()))
+                .collect();
+            let iaes: Option<Vec<f64>> = pw.iter().map(|r| r.iae).collect();
+            Summary {
+                clean: mine.iter().filter(|r| r.clean()).count(),
+                cases: mine.len(),
+                mean_iae: iaes
+                    .filter(|v| !v.is_empty())
+                    .map(|v| v.iter().sum::<f64>() / v.len() as f64),
+                mean_cases: pw.len(),
+                column,
+            }
+        })
+        .collect()
+}
+
+/// The scorecard as Markdown: scenarios down, controllers across, each cell the mean IAE with
+/// its marks (V: enforced violations, F: failed solves, "not settled", diverged, error); then
+/// the summary per controller.
+pub fn markdown(rows: &[ScoreRow]) -> String {
+    let sums = summary(rows);
+    let mut scenarios: Vec<(&str, &str)> = Vec::new();
+    for r in rows {
+        if !scenarios.iter().any(|(s, _)| *s == r.scenario) {
+            scenarios.push((&r.scenario, &r.group));
+        }
+    }
+    let mut s = String::from("| scenario | group |");
+    for c in &sums {
+        s.push_str(&format!(" {} |", c.column));
+    }
+    s.push_str("\n|---|---|");
+    s.push_str(&"---|".repeat(sums.len()));
+    s.push('\n');
+    for (sc, group) in scenarios {
+        s.push_str(&format!("| {sc} | {group} |"));
+        let best = best_of(rows, sc);
+        for c in &sums {
+            let cell = match rows
+                .iter()
+                .find(|r| r.scenario == sc && r.column() == c.column)
+            {
+                None => String::new(),
+                Some(r) => {
+                    let mut t = match r.status.as_str() {
+                        "error" => "error".to_string(),
+                        "diverged" => format!("diverged ({})", opt(r.iae, 3)),
+                        _ => opt(r.iae, 4),
+                    };
+                    if r.iae.is_some() && r.iae == best && r.status == "completed" {
+                        t = format!("**{t}**");
+                    }
+                    if r.violations > 0 {
+                        t.push_str(&format!(" V{}", r.violations));
+                    }
+                    if r.solver_failures > 0 {
+                        t.push_str(&format!(" F{}", r.solver_failures));
+                    }
+                    if !r.settled && r.status == "completed" {
+                        t.push_str(" not settled");
+                    }
+                    t
+                }
+            };
+            s.push_str(&format!(" {cell} |"));
+        }
+        s.push('\n');
+    }
+    s.push_str("| **clean** (completed, settled, no V, no F) | |");
+    for c in &sums {
+        s.push_str(&format!(" {}/{} |", c.clean, c.cases));
+    }
+    s.push_str(&format!(
+        "\n| **mean IAE**, {} cases | |",
+        SUMMARY_GROUPS.join(" and ")
+    ));
+    for c in &sums {
+        s.push_str(&format!(" {} ({}) |", opt(c.mean_iae, 4), c.mean_cases));
+    }
+    s.push('\n');
     s
 }
 
@@ -212,9 +365,11 @@ pub fn write(dir: &Path, rows: &[ScoreRow]) -> Result<Vec<PathBuf>, ScorecardErr
         ));
     }
     std::fs::write(&csv_path, text).map_err(io(&csv_path))?;
+    let md = dir.join("scorecard.md");
+    std::fs::write(&md, markdown(rows)).map_err(io(&md))?;
     let png = dir.join("scorecard.png");
     draw(&png, rows)?;
-    Ok(vec![csv_path, png])
+    Ok(vec![csv_path, md, png])
 }
 
 fn draw(out: &Path, rows: &[ScoreRow]) -> Result<(), ScorecardError> {

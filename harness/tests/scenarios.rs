@@ -33,7 +33,11 @@ fn every_catalogue_file_parses_and_names_existing_variables() {
         }
         for spec in RunSpec::all_of(&s, None, None).expect("runs") {
             for (r, lit) in spec.overrides() {
-                let fmu = if r.fmu == "controller" { &controller } else { &plant };
+                let fmu = if r.fmu == "controller" {
+                    &controller
+                } else {
+                    &plant
+                };
                 let md = fmu.model_description();
                 match md.variable(&r.var) {
                     None => problems.push(format!("{}: {r} does not exist", s.name)),
@@ -47,7 +51,11 @@ fn every_catalogue_file_parses_and_names_existing_variables() {
         }
         for b in s.bindings() {
             for end in [&b.from, &b.to] {
-                let fmu = if end.fmu == "controller" { &controller } else { &plant };
+                let fmu = if end.fmu == "controller" {
+                    &controller
+                } else {
+                    &plant
+                };
                 if fmu.model_description().variable(&end.var).is_none() {
                     problems.push(format!("{}: binding {b}: {end} does not exist", s.name));
                 }
