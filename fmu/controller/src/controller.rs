@@ -77,6 +77,10 @@ pub struct LayerStats {
     pub solve_time: f64,
     pub iterations: u32,
     pub status: SolveStatus,
+    /// QPs of the layer that the fast path could not certify and Clarabel solved
+    /// (docs/design.md §12.1); 0 with `QpSolver::Clarabel` too.
+    #[serde(default)]
+    pub fallbacks: u32,
 }
 
 /// What a control step reports besides its command.

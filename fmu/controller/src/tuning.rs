@@ -85,6 +85,20 @@ pub struct Tuning {
     pub slack_weight: f64,
     /// Number of B-spline control points per axis of the reference (docs/design.md §4: 16 to 20).
     pub n_ctrl: usize,
+    /// The QP solver of both MPC layers (docs/design.md §12.1); not a tuning of the control law:
+    /// both give the same answers to the solvers' tolerances.
+    #[serde(default)]
+    pub qp_solver: QpSolver,
+}
+
+/// Which solver the MPC layers use (docs/design.md §12.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum QpSolver {
+    /// The dense active-set fast path (`dense-qp`), Clarabel when it cannot certify a step.
+    #[default]
+    ActiveSet,
+    /// Clarabel alone: the reference the fast path is tested against.
+    Clarabel,
 }
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -122,6 +136,7 @@ impl Tuning {
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
+            qp_solver: QpSolver::ActiveSet,
         }
     }
 

@@ -4,8 +4,9 @@
 //! `cargo bench -p quad-controller --bench controller_step` (add `-- --quick` for one pass).
 //! `min` is the fastest step: on a shared machine it is the best estimate of the uncontended cost.
 //! Timings come from closed-loop runs, so each step solves a realistic QP (an open-loop
-//! repetition of one state would time a single warm case). Target: p50 <= 300 us for a full
-//! `mpc` step on the 2-core development machine (paper: 61 ms in MATLAB/YALMIP).
+//! repetition of one state would time a single warm case). Targets (issue: performance): full
+//! `mpc_dob` step p50 <= 50 us and p99 <= 250 us on the 2-core development machine (paper: 61 ms
+//! in MATLAB/YALMIP). `fallbacks`: QPs the fast path left to Clarabel (docs/design.md §12.1).
 
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
@@ -45,7 +46,7 @@ fn main() -> Result<(), String> {
         );
         for kind in ControllerKind::ALL {
             let (mut full, mut att, mut tq) = (Vec::new(), Vec::new(), Vec::new());
-            let (mut allocs, mut steps) = (0u64, 0u64);
+            let (mut allocs, mut steps, mut fallbacks) = (0u64, 0u64, 0u64);
             for _ in 0..passes {
                 for sc in Scenario::ALL {
                     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone())
@@ -69,6 +70,7 @@ fn main() -> Result<(), String> {
                             allocs += n.allocs;
                             steps += 1;
                         }
+                        fallbacks += u64::from(d.attitude.fallbacks + d.torque.fallbacks);
                         full.push(el * 1e6);
                         att.push(d.attitude.solve_time * 1e6);
                         tq.push(d.torque.solve_time * 1e6);
@@ -79,7 +81,7 @@ fn main() -> Result<(), String> {
                 }
             }
             println!(
-                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} | allocations/step {:.2}",
+                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} | allocations/step {:.2} | fallbacks {}",
                 tuning.kind.name(),
                 kind.name(),
                 pct(&mut full, 50.0),
@@ -91,7 +93,8 @@ fn main() -> Result<(), String> {
                 pct(&mut tq, 50.0),
                 pct(&mut tq, 99.0),
                 pct(&mut tq, 0.0),
-                allocs as f64 / steps.max(1) as f64
+                allocs as f64 / steps.max(1) as f64,
+                fallbacks
             );
         }
     }

@@ -1,16 +1,17 @@
 //! Issue item 6: no heap allocation per control step after initialisation.
 //!
-//! A counting global allocator watches 200 closed-loop steps of every controller. Our code
-//! allocates nothing per step. Clarabel 0.11's `solve()` allocates exactly once per call, inside
-//! the solver: every solve resets its internal timer tree (`info.reset` clears the "solve"
-//! timer's children, dropping the "IP iteration" timer's hash map, which the first timed section
-//! of the iteration loop then allocates again). The timers are not optional in 0.11 and their
-//! fields are private, so this cannot be avoided without patching Clarabel. The test therefore
-//! proves two exact facts: a bare Clarabel solve allocates once, and a two-layer step allocates
-//! exactly once per QP it solves (1 attitude + 3 torque axes = 4), that is nothing of its own.
+//! A counting global allocator watches closed-loop steps of every controller: none allocates.
+//! The MPC layers solve on the dense active-set fast path (docs/design.md §12.1), which allocates
+//! nothing. Clarabel 0.11's `solve()`, the fallback, allocates exactly once per call, inside the
+//! solver: every solve resets its internal timer tree (`info.reset` clears the "solve" timer's
+//! children, dropping the "IP iteration" timer's hash map, which the first timed section of the
+//! iteration loop then allocates again). The timers are not optional in 0.11 and their fields
+//! are private; a step that falls back therefore allocates once per Clarabel solve, which the
+//! tests show exactly (and that no step of either tuning falls back in scenario 2).
 
 use alloc_count::Counting;
 use quad_controller::build::{build_controller_with_delay, reference_for};
+use quad_controller::tuning::QpSolver;
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning};
 use quad_model::{QuadParams, State};
 use quad_plant::Plant;
@@ -59,7 +60,10 @@ fn clarabel_solve_allocates_once_per_call() {
 }
 
 fn per_step_allocations(kind: ControllerKind, steps: usize) -> Vec<(u64, u64)> {
-    per_step_allocations_with_delay(kind, steps, 0)
+    per_step(kind, &Tuning::default_tuning(), steps, 0)
+        .into_iter()
+        .map(|(a, f, _)| (a, f))
+        .collect()
 }
 
 /// As `per_step_allocations`, the controller built for `input_delay` (delay-compensated when
@@ -69,12 +73,24 @@ fn per_step_allocations_with_delay(
     steps: usize,
     input_delay: usize,
 ) -> Vec<(u64, u64)> {
+    per_step(kind, &Tuning::default_tuning(), steps, input_delay)
+        .into_iter()
+        .map(|(a, f, _)| (a, f))
+        .collect()
+}
+
+/// Allocations, frees and QP fallbacks (Clarabel solves) of each step, scenario 2.
+fn per_step(
+    kind: ControllerKind,
+    tuning: &Tuning,
+    steps: usize,
+    input_delay: usize,
+) -> Vec<(u64, u64, u64)> {
     let model = QuadParams::default();
-    let tuning = Tuning::default_tuning();
     let reference =
-        Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference"));
+        Arc::new(reference_for(tuning, &model, ReferenceConfig::default()).expect("reference"));
     let mut c =
-        build_controller_with_delay(kind, &tuning, &model, reference.clone(), input_delay).unwrap();
+        build_controller_with_delay(kind, tuning, &model, reference.clone(), input_delay).unwrap();
     let init = State {
         pos: reference.sample(0.0).pos,
         ..State::default()
@@ -83,8 +99,12 @@ fn per_step_allocations_with_delay(
     let mut out = Vec::with_capacity(steps);
     for k in 0..steps {
         let y = *plant.state();
-        let ((cmd, _), allocs, frees) = counted(|| c.step(k as f64 * tuning.dt, &y));
-        out.push((allocs, frees));
+        let ((cmd, d), allocs, frees) = counted(|| c.step(k as f64 * tuning.dt, &y));
+        out.push((
+            allocs,
+            frees,
+            u64::from(d.attitude.fallbacks + d.torque.fallbacks),
+        ));
         plant.step(&cmd, [0.0; 3], tuning.dt).unwrap();
     }
     out
@@ -93,15 +113,40 @@ fn per_step_allocations_with_delay(
 /// QP solves per step of the two-layer controller: attitude + three torque axes.
 const SOLVES_PER_STEP: u64 = 4;
 
+/// The fast path (docs/design.md §12.1) solves every QP of both tunings in scenario 2 (the gust
+/// included) without a fallback, so an MPC step allocates nothing.
 #[test]
-fn mpc_step_allocates_only_inside_clarabel() {
+fn mpc_steps_allocate_nothing() {
+    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+        for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+            let counts = per_step(kind, &tuning, 1000, 0);
+            for (k, &(a, f, fb)) in counts.iter().enumerate() {
+                assert_eq!(
+                    (a, f, fb),
+                    (0, 0, 0),
+                    "{} {:?} step {k}: allocations, frees, fallbacks",
+                    kind.name(),
+                    tuning.kind
+                );
+            }
+        }
+    }
+}
+
+/// With Clarabel alone each solve allocates once (its timers: `InnerTimer::reset` clears a
+/// `HashMap`; Clarabel 0.11 has no switch for it): what the fast path removes.
+#[test]
+fn clarabel_path_allocates_once_per_solve() {
+    let tuning = Tuning {
+        qp_solver: QpSolver::Clarabel,
+        ..Tuning::default_tuning()
+    };
     for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
-        let counts = per_step_allocations(kind, 200);
-        for (k, &(a, f)) in counts.iter().enumerate() {
+        for (k, &(a, f, fb)) in per_step(kind, &tuning, 100, 0).iter().enumerate() {
             assert_eq!(
-                (a, f),
-                (SOLVES_PER_STEP, SOLVES_PER_STEP),
-                "{} step {k}: allocations, frees (Clarabel's own: {SOLVES_PER_STEP})",
+                (a, f, fb),
+                (SOLVES_PER_STEP, SOLVES_PER_STEP, 0),
+                "{} step {k}: allocations, frees, fallbacks",
                 kind.name()
             );
         }
@@ -127,20 +172,15 @@ fn baseline_steps_do_not_allocate() {
     }
 }
 
-/// The delay compensation allocates nothing per step: wrapped baselines none, wrapped MPCs only
-/// Clarabel's one per solve.
+/// The delay compensation allocates nothing per step, around any controller.
 #[test]
 fn delay_compensated_steps_allocate_nothing_of_their_own() {
     for kind in ControllerKind::ALL {
         let counts = per_step_allocations_with_delay(kind, 100, quad_controller::MAX_INPUT_DELAY);
-        let own = match kind {
-            ControllerKind::Mpc | ControllerKind::MpcDob => SOLVES_PER_STEP,
-            _ => 0,
-        };
         for (k, &(a, f)) in counts.iter().enumerate() {
             assert_eq!(
                 (a, f),
-                (own, own),
+                (0, 0),
                 "{} step {k}: allocations, frees",
                 kind.name()
             );

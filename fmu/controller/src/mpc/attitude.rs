@@ -22,10 +22,10 @@
 //! of every input over the whole horizon, the first against `u_{-1}` (eq. 5-6). All of them are
 //! rows of a constant matrix; only `P`, `q` and `b` change from step to step.
 
-use super::qp::{Qp, dense_upper, upper_index};
+use super::qp::{FastRow, Qp, dense_upper, upper_index};
 use crate::controller::{ControllerError, LayerStats, SolveStatus};
 use crate::reference::{RefSample, flat_thrust_angles};
-use crate::tuning::AttitudeTuning;
+use crate::tuning::{AttitudeTuning, QpSolver};
 use quad_model::QuadParams;
 use quad_model::kinematics::r_e3;
 
@@ -117,6 +117,7 @@ impl AttitudeMpc {
         dt: f64,
         model: &QuadParams,
         refs: &[RefSample],
+        solver: QpSolver,
     ) -> Result<Self, ControllerError> {
         let n = tun.np;
         if refs.len() != n + 1 {
@@ -187,6 +188,7 @@ impl AttitudeMpc {
                 a.clone(),
                 vec![1.0; m],
                 100,
+                None,
             )?,
             uref: vec![[0.0; 3]; n],
             bc: vec![[[0.0; 3]; 3]; n],
@@ -211,6 +213,16 @@ impl AttitudeMpc {
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
         me.prepare(x0, r0.eta[2], refs, [0.0; 3]);
+        // The fast path: per (step, input) the box and the rate rows as two-sided rows.
+        let fast_rows: Vec<FastRow> = (0..nz)
+            .flat_map(|j| {
+                [0, 2].map(|k| FastRow {
+                    upper: 4 * j + k,
+                    lower: Some(4 * j + k + 1),
+                    slack: None,
+                })
+            })
+            .collect();
         me.qp = Qp::new(
             "attitude",
             dense_upper(nv, me.qp.p.clone()),
@@ -218,6 +230,7 @@ impl AttitudeMpc {
             a,
             me.qp.b.clone(),
             100,
+            (solver == QpSolver::ActiveSet).then_some((nv, fast_rows.as_slice())),
         )?;
         Ok(me)
     }
@@ -505,10 +518,11 @@ impl AttitudeMpc {
         for u in &self.plan {
             out.extend_from_slice(u);
         }
+        self.qp.save(out);
     }
 
     pub fn state_len(&self) -> usize {
-        3 * (self.n + 1)
+        3 * (self.n + 1) + self.qp.state_len()
     }
 
     pub fn load(&mut self, s: &[f64]) {
@@ -516,6 +530,7 @@ impl AttitudeMpc {
         for (k, u) in self.plan.iter_mut().enumerate() {
             u.copy_from_slice(&s[3 + 3 * k..6 + 3 * k]);
         }
+        self.qp.load(&s[3 * (self.n + 1)..]);
     }
 }
 
@@ -598,7 +613,7 @@ mod tests {
         let refs: Vec<RefSample> = (0..=n)
             .map(|s| reference.sample(t0 + s as f64 * dt))
             .collect();
-        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs).unwrap();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
         mpc.u_prev = [5.0, 0.01, -0.02];
         let r0 = &refs[0];
         let x0 = [
@@ -713,7 +728,7 @@ mod tests {
         let refs: Vec<RefSample> = (0..=n)
             .map(|s| reference.sample(1.0 + s as f64 * dt))
             .collect();
-        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs).unwrap();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
         let r0 = &refs[0];
         let x0 = [
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],

@@ -79,8 +79,8 @@ impl TwoLayerMpc {
         let refs: Vec<RefSample> = (0..=na)
             .map(|s| reference.sample(t0 + s as f64 * dt))
             .collect();
-        let att = AttitudeMpc::new(&tuning.attitude, dt, model, &refs)?;
-        let tq = TorqueMpc::new(&tuning.torque, dt, tuning.slack_weight)?;
+        let att = AttitudeMpc::new(&tuning.attitude, dt, model, &refs, tuning.qp_solver)?;
+        let tq = TorqueMpc::new(&tuning.torque, dt, tuning.slack_weight, tuning.qp_solver)?;
         Ok(Self {
             kind: if with_observer {
                 ControllerKind::MpcDob
@@ -120,6 +120,7 @@ fn merge(stats: [LayerStats; 3]) -> LayerStats {
         solve_time: stats.iter().map(|s| s.solve_time).sum(),
         iterations: stats.iter().map(|s| s.iterations).sum(),
         status,
+        fallbacks: stats.iter().map(|s| s.fallbacks).sum(),
     }
 }
 

@@ -1,5 +1,12 @@
-//! Thin layer over Clarabel 0.11 shared by the two MPC layers: fixed-pattern CSC builders, the
-//! solver settings, and a solve that reports status, iterations and wall time.
+//! Thin layer over the two QP solvers shared by the two MPC layers: fixed-pattern CSC builders,
+//! the solver settings, and a solve that reports status, iterations and wall time.
+//!
+//! Each solve first tries the fast path (docs/design.md §12.1): the dense dual active-set solver of
+//! the `dense-qp` crate on the same problem, hot-started from the previous step's active set
+//! and accepted only with its KKT certificate; the torque layer's slack variables become exact
+//! L1 soft rows there, so its Hessian stays positive definite. When the fast path cannot
+//! certify an answer, Clarabel (the interior-point solver every QP is also built for) solves
+//! the step: the fallback, and the reference the fast path is tested against.
 //!
 //! Every QP here is built once per controller with a sparsity pattern that never changes; each
 //! step only overwrites values through `update_P` / `update_q` / `update_b` (docs/notes.md §2: presolve
@@ -10,6 +17,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus as ClStatus,
 };
+use dense_qp::{DenseQp, RowState, Status as FastStatus};
 use std::time::Instant;
 
 /// Solver settings of both layers. Presolve and zero dropping off so the data can be updated in
@@ -95,9 +103,186 @@ pub(crate) fn csc_from_dense(m: usize, n: usize, dense: &[f64]) -> CscMatrix<f64
     CscMatrix::new(m, n, colptr, rowval, nzval)
 }
 
+/// One row `l <= a'z <= u` of the fast path's problem, over the QP's leading `nf` variables,
+/// made of rows of `A z <= b`: `a'z <= b[upper]`, and `-a'z <= b[lower]` when the row is
+/// two-sided. A soft row's rows also carry `-s` for the slack column `slack` (and the QP has the
+/// row `-s <= 0`): the fast path drops the slack and penalises the row's distance outside
+/// `[l, u]` by the slack's cost `q[slack]`, the same exact L1 penalty without the variable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct FastRow {
+    pub upper: usize,
+    pub lower: Option<usize>,
+    pub slack: Option<usize>,
+}
+
+/// The fast path of one QP (`dense-qp`).
+struct FastPath {
+    qp: DenseQp,
+    nf: usize,
+    rows: Vec<FastRow>,
+    /// The rows' coefficients (row-major, `rows x nf`).
+    a: Vec<f64>,
+    /// `(i, j)` of each value of `P`'s upper pattern, and the dense `nf x nf` Hessian.
+    p_entries: Vec<(usize, usize)>,
+    h: Vec<f64>,
+    hessian_set: bool,
+    /// The active set the next solve starts from (the last certified one), given to the solver
+    /// as an explicit hint on every solve, so a step after `load` does exactly what the step
+    /// of the uninterrupted run did (the hint is part of the saved state).
+    states: Vec<RowState>,
+    have_hint: bool,
+}
+
+impl FastPath {
+    fn new(
+        nf: usize,
+        rows: &[FastRow],
+        p: &CscMatrix<f64>,
+        q: &[f64],
+        a: &CscMatrix<f64>,
+    ) -> Result<Self, String> {
+        let n = q.len();
+        if nf == 0 || nf > n {
+            return Err(format!("fast path over {nf} of {n} variables"));
+        }
+        // A row-major, from CSC.
+        let m = a.m;
+        let mut dense = vec![0.0; m * n];
+        for j in 0..n {
+            for k in a.colptr[j]..a.colptr[j + 1] {
+                dense[a.rowval[k] * n + j] = a.nzval[k];
+            }
+        }
+        let mut ar = vec![0.0; rows.len() * nf];
+        let mut weights = vec![f64::INFINITY; rows.len()];
+        for (r, row) in rows.iter().enumerate() {
+            let up = row.upper;
+            if up >= m || row.lower.is_some_and(|l| l >= m) {
+                return Err(format!("fast row {r}: a row index beyond {m}"));
+            }
+            ar[r * nf..(r + 1) * nf].copy_from_slice(&dense[up * n..up * n + nf]);
+            if let Some(l) = row.lower
+                && (0..nf).any(|j| dense[l * n + j] != -dense[up * n + j])
+            {
+                return Err(format!(
+                    "fast row {r}: row {l} is not the negative of row {up}"
+                ));
+            }
+            let slack_ok = |i: usize, c: Option<usize>| {
+                (nf..n).all(|j| dense[i * n + j] == if Some(j) == c { -1.0 } else { 0.0 })
+            };
+            if !slack_ok(up, row.slack) || row.lower.is_some_and(|l| !slack_ok(l, row.slack)) {
+                return Err(format!("fast row {r}: slack columns do not match"));
+            }
+            if let Some(c) = row.slack {
+                if !(c >= nf && c < n && q[c].is_finite() && q[c] > 0.0) {
+                    return Err(format!(
+                        "fast row {r}: slack column {c} has no positive cost"
+                    ));
+                }
+                weights[r] = q[c];
+            }
+        }
+        let mut p_entries = Vec::with_capacity(p.nzval.len());
+        for j in 0..p.n {
+            for k in p.colptr[j]..p.colptr[j + 1] {
+                p_entries.push((p.rowval[k], j));
+            }
+        }
+        if p_entries.iter().any(|&(i, j)| i >= nf || j >= nf) {
+            return Err("the slack columns of P are not zero".into());
+        }
+        let mut qp = DenseQp::new(nf, rows.len());
+        qp.set_constraints(&ar).map_err(|e| e.to_string())?;
+        qp.set_soft_weights(&weights).map_err(|e| e.to_string())?;
+        Ok(Self {
+            qp,
+            nf,
+            rows: rows.to_vec(),
+            a: ar,
+            p_entries,
+            h: vec![0.0; nf * nf],
+            hessian_set: false,
+            states: vec![RowState::Inactive; rows.len()],
+            have_hint: false,
+        })
+    }
+
+    /// Solves the current data; `Some(iterations)` if certified, with the solution in the
+    /// solver's `x`.
+    fn solve(&mut self, p: &[f64], q: &[f64], b: &[f64], update_p: bool) -> Option<u32> {
+        let nf = self.nf;
+        if update_p || !self.hessian_set {
+            self.h.fill(0.0);
+            for (&(i, j), &v) in self.p_entries.iter().zip(p) {
+                if i < nf && j < nf {
+                    self.h[i * nf + j] = v;
+                    self.h[j * nf + i] = v;
+                }
+            }
+            self.hessian_set = self.qp.set_hessian(&self.h).is_ok();
+            if !self.hessian_set {
+                return None;
+            }
+        }
+        self.qp.set_linear(&q[..nf]).ok()?;
+        let (lo, up) = self.qp.bounds_mut();
+        for ((l, u), row) in lo.iter_mut().zip(up.iter_mut()).zip(&self.rows) {
+            *u = b[row.upper];
+            *l = row.lower.map_or(f64::NEG_INFINITY, |k| -b[k]);
+        }
+        if self.have_hint {
+            self.qp.set_hint(&self.states).ok()?;
+        } else {
+            self.qp.clear_hint();
+        }
+        if self.qp.solve() != FastStatus::Solved {
+            return None;
+        }
+        self.states.copy_from_slice(self.qp.row_states());
+        self.have_hint = true;
+        Some(self.qp.info().iterations as u32)
+    }
+
+    fn state_len(&self) -> usize {
+        1 + self.states.len()
+    }
+
+    fn save(&self, out: &mut Vec<f64>) {
+        out.push(if self.have_hint { 1.0 } else { 0.0 });
+        out.extend(self.states.iter().map(|s| match s {
+            RowState::Inactive => 0.0,
+            RowState::AtLower => 1.0,
+            RowState::AtUpper => 2.0,
+            RowState::BelowLower => 3.0,
+            RowState::AboveUpper => 4.0,
+        }));
+    }
+
+    /// Restores a saved hint; an unknown code restores no hint (the next solve is cold).
+    fn load(&mut self, s: &[f64]) {
+        let mut ok = s[0] == 1.0;
+        for (st, &v) in self.states.iter_mut().zip(&s[1..]) {
+            *st = match v {
+                0.0 => RowState::Inactive,
+                1.0 => RowState::AtLower,
+                2.0 => RowState::AtUpper,
+                3.0 => RowState::BelowLower,
+                4.0 => RowState::AboveUpper,
+                _ => {
+                    ok = false;
+                    RowState::Inactive
+                }
+            };
+        }
+        self.have_hint = ok;
+    }
+}
+
 /// One QP `min 1/2 z'Pz + q'z  s.t.  A z <= b`, with preallocated data buffers.
 pub(crate) struct Qp {
     solver: DefaultSolver<f64>,
+    fast: Option<FastPath>,
     /// Values of `P` in the fixed pattern, `q` and `b`: written by the layer, pushed by `solve`.
     pub p: Vec<f64>,
     pub q: Vec<f64>,
@@ -107,6 +292,7 @@ pub(crate) struct Qp {
 }
 
 impl Qp {
+    /// `fast`: the fast path's rows over the leading `nf` variables (`None`: Clarabel alone).
     pub fn new(
         layer: &'static str,
         p: CscMatrix<f64>,
@@ -114,9 +300,17 @@ impl Qp {
         a: CscMatrix<f64>,
         b: Vec<f64>,
         max_iter: u32,
+        fast: Option<(usize, &[FastRow])>,
     ) -> Result<Self, ControllerError> {
         let n = q.len();
         let m = b.len();
+        let fast = fast
+            .map(|(nf, rows)| FastPath::new(nf, rows, &p, &q, &a))
+            .transpose()
+            .map_err(|msg| ControllerError::Solver {
+                layer,
+                msg: format!("fast path: {msg}"),
+            })?;
         let cones = [NonnegativeConeT(m)];
         let solver =
             DefaultSolver::new(&p, &q, &a, &b, &cones, settings(max_iter)).map_err(|e| {
@@ -137,6 +331,7 @@ impl Qp {
         solver.solve();
         Ok(Self {
             solver,
+            fast,
             p: p.nzval.clone(),
             q,
             b,
@@ -149,6 +344,34 @@ impl Qp {
     /// `Failed` (the caller falls back to its shifted plan).
     pub fn solve(&mut self, update_p: bool) -> LayerStats {
         let t0 = Instant::now();
+        if let Some(f) = self.fast.as_mut()
+            && let Some(iterations) = f.solve(&self.p, &self.q, &self.b, update_p)
+        {
+            let nf = f.nf;
+            self.x[..nf].copy_from_slice(f.qp.x());
+            // Each slack at the distance of its soft row outside its bounds: the value
+            // Clarabel's slack variable takes at the same optimum.
+            self.x[nf..].fill(0.0);
+            for (r, (row, &st)) in f.rows.iter().zip(f.qp.row_states()).enumerate() {
+                if let (Some(c), RowState::AboveUpper | RowState::BelowLower) = (row.slack, st) {
+                    let av: f64 = f.a[r * nf..(r + 1) * nf]
+                        .iter()
+                        .zip(&self.x[..nf])
+                        .map(|(a, x)| a * x)
+                        .sum();
+                    let lo = row.lower.map_or(f64::NEG_INFINITY, |k| -self.b[k]);
+                    let d = (av - self.b[row.upper]).max(lo - av).max(0.0);
+                    self.x[c] = self.x[c].max(d);
+                }
+            }
+            return LayerStats {
+                solve_time: t0.elapsed().as_secs_f64(),
+                iterations,
+                status: SolveStatus::Solved,
+                fallbacks: 0,
+            };
+        }
+        let fallbacks = u32::from(self.fast.is_some());
         let ok = (!update_p || self.solver.update_P(&self.p).is_ok())
             && self.solver.update_q(&self.q).is_ok()
             && self.solver.update_b(&self.b).is_ok();
@@ -172,6 +395,25 @@ impl Qp {
             solve_time: t0.elapsed().as_secs_f64(),
             iterations,
             status,
+            fallbacks,
+        }
+    }
+
+    /// Length of the fast path's saved hint (0 without a fast path).
+    pub fn state_len(&self) -> usize {
+        self.fast.as_ref().map_or(0, FastPath::state_len)
+    }
+
+    pub fn save(&self, out: &mut Vec<f64>) {
+        if let Some(f) = &self.fast {
+            f.save(out);
+        }
+    }
+
+    /// `s` has [`Qp::state_len`] values.
+    pub fn load(&mut self, s: &[f64]) {
+        if let Some(f) = &mut self.fast {
+            f.load(s);
         }
     }
 }

@@ -23,8 +23,9 @@
 //! Every QP is feasible (the inputs alone satisfy their hard bounds by holding `tau'_{-1}`).
 //! The Hessian is constant; only `q` and `b` change.
 
-use super::qp::{Qp, csc_from_dense, dense_upper_leading, upper_index};
+use super::qp::{FastRow, Qp, csc_from_dense, dense_upper_leading, upper_index};
 use crate::controller::{ControllerError, LayerStats, SolveStatus};
+use crate::tuning::QpSolver;
 use crate::tuning::TorqueTuning;
 
 /// Per-step data of one axis.
@@ -66,7 +67,12 @@ pub struct TorqueMpc {
 }
 
 impl TorqueMpc {
-    pub fn new(tun: &TorqueTuning, dt: f64, slack_weight: f64) -> Result<Self, ControllerError> {
+    pub fn new(
+        tun: &TorqueTuning,
+        dt: f64,
+        slack_weight: f64,
+        solver: QpSolver,
+    ) -> Result<Self, ControllerError> {
         let n = tun.np;
         let mut g_eta = vec![0.0; n * n];
         for s in 1..=n {
@@ -153,6 +159,30 @@ impl TorqueMpc {
             if bounded {
                 b[7 * n..9 * n].fill(tun.angle_max);
             }
+            // The fast path over tau' alone: the box and the rate rows hard, the angle-change
+            // and angle rows soft with their slack's weight (exact L1, no slack variables).
+            let mut fast_rows = Vec::with_capacity(4 * n);
+            for r in 0..n {
+                for k in [0, 2] {
+                    fast_rows.push(FastRow {
+                        upper: k * n + r,
+                        lower: Some((k + 1) * n + r),
+                        slack: None,
+                    });
+                }
+                fast_rows.push(FastRow {
+                    upper: 4 * n + r,
+                    lower: Some(5 * n + r),
+                    slack: Some(n + r),
+                });
+                if bounded {
+                    fast_rows.push(FastRow {
+                        upper: 7 * n + r,
+                        lower: Some(8 * n + r),
+                        slack: Some(2 * n + r),
+                    });
+                }
+            }
             let qp = Qp::new(
                 "torque",
                 dense_upper_leading(nv, n, p),
@@ -160,6 +190,7 @@ impl TorqueMpc {
                 csc_from_dense(m, nv, &a),
                 b,
                 100,
+                (solver == QpSolver::ActiveSet).then_some((n, fast_rows.as_slice())),
             )?;
             Ok(Axis {
                 qp,
@@ -256,13 +287,16 @@ impl TorqueMpc {
     }
 
     pub fn state_len(&self) -> usize {
-        3 * (self.n + 1)
+        3 * (self.n + 1) + self.axes.iter().map(|a| a.qp.state_len()).sum::<usize>()
     }
 
     pub fn save(&self, out: &mut Vec<f64>) {
         for a in &self.axes {
             out.push(a.prev);
             out.extend_from_slice(&a.plan);
+        }
+        for a in &self.axes {
+            a.qp.save(out);
         }
     }
 
@@ -272,6 +306,12 @@ impl TorqueMpc {
             let base = k * (n + 1);
             a.prev = s[base];
             a.plan.copy_from_slice(&s[base + 1..base + 1 + n]);
+        }
+        let mut k = 3 * (n + 1);
+        for a in &mut self.axes {
+            let len = a.qp.state_len();
+            a.qp.load(&s[k..k + len]);
+            k += len;
         }
     }
 }
@@ -288,7 +328,7 @@ mod tests {
         let mut tun = crate::tuning::Tuning::default_tuning().torque;
         tun.qdu = [0.2, 0.3, 0.4];
         let dt = 0.01;
-        let mut mpc = TorqueMpc::new(&tun, dt, 1e4).unwrap();
+        let mut mpc = TorqueMpc::new(&tun, dt, 1e4, QpSolver::default()).unwrap();
         let n = tun.np;
         let eta_ref: Vec<f64> = (0..n).map(|s| 0.02 + 0.001 * s as f64).collect();
         let rate_ref: Vec<f64> = (0..n).map(|s| 0.1 - 0.01 * s as f64).collect();
@@ -382,11 +422,106 @@ mod tests {
 
     /// A failed solve (here: non-finite data) keeps the shifted previous plan, reports
     /// `Failed`, and applies a finite input inside the hard bounds.
+    /// `1/2 x'Px + q'x` of the QP's last solution (`P` dense on the leading `n x n` block).
+    fn objective(qp: &Qp, n: usize) -> f64 {
+        let x = &qp.x;
+        let mut o: f64 = qp.q.iter().zip(x).map(|(q, x)| q * x).sum();
+        for j in 0..n {
+            for i in 0..=j {
+                let w = if i == j { 0.5 } else { 1.0 };
+                o += w * qp.p[upper_index(i, j)] * x[i] * x[j];
+            }
+        }
+        o
+    }
+
+    #[test]
+    fn fast_path_equals_clarabel_with_the_soft_rows_active() {
+        // docs/design.md §12.1: the fast path drops the slack variables and treats the angle and
+        // angle-change rows as exact L1 soft rows; from states far enough off that those rows
+        // are violated at the optimum it must give Clarabel's plan.
+        for tuning in [
+            crate::tuning::Tuning::default_tuning(),
+            crate::tuning::Tuning::paper(),
+        ] {
+            let tun = tuning.torque;
+            let n = tun.np;
+            let mut fast = TorqueMpc::new(&tun, 0.01, 1e4, QpSolver::ActiveSet).unwrap();
+            let mut slow = TorqueMpc::new(&tun, 0.01, 1e4, QpSolver::Clarabel).unwrap();
+            let (mut soft_active, mut cases, mut max_diff) = (0, 0, 0.0f64);
+            for k in 0..200 {
+                let f = k as f64;
+                let eta0 = 0.2 * (0.37 * f).sin();
+                let rate0 = 0.5 * (0.71 * f).cos();
+                let eta_ref: Vec<f64> =
+                    (0..n).map(|s| 0.1 * (0.3 * (f + s as f64)).sin()).collect();
+                let rate_ref = vec![0.05 * (0.13 * f).sin(); n];
+                let taup_ref = vec![0.0; n];
+                let inp = AxisInput {
+                    eta0,
+                    rate0,
+                    eta_ref: &eta_ref,
+                    rate_ref: &rate_ref,
+                    taup_ref: &taup_ref,
+                };
+                for ax in 0..3 {
+                    let (_, sf) = fast.step_axis(ax, &inp);
+                    let (_, ss) = slow.step_axis(ax, &inp);
+                    assert_eq!(sf.fallbacks, 0, "step {k} axis {ax}: fell back");
+                    assert_eq!(
+                        (sf.status, ss.status),
+                        (SolveStatus::Solved, SolveStatus::Solved)
+                    );
+                    // The same optimum: Clarabel's interior point stops at 1e-8 relative gap and
+                    // feasibility, which with the slacks' weight of 1e4 leaves its plan about
+                    // 1e-5 relative off and its objective up to about 1e-8 relative below the
+                    // exact optimum (rows met only to 1e-8); the certified active-set answer is
+                    // no worse than that.
+                    let (of, os) = (
+                        objective(&fast.axes[ax].qp, n),
+                        objective(&slow.axes[ax].qp, n),
+                    );
+                    assert!(
+                        (of - os).abs() <= 1e-7 * (1.0 + os.abs()),
+                        "{:?} step {k} axis {ax}: objective {of} vs Clarabel's {os}",
+                        tuning.kind
+                    );
+                    for (a, b) in fast.plan(ax).iter().zip(slow.plan(ax)) {
+                        max_diff = max_diff.max((a - b).abs() / tun.taup_max);
+                    }
+                    let x = &slow.axes[ax].qp.x;
+                    if x[n..].iter().any(|&v| v > 1e-6) {
+                        soft_active += 1;
+                    }
+                    cases += 1;
+                    // The same previous input on both sides for the next step.
+                    fast.axes[ax].prev = slow.axes[ax].prev;
+                }
+            }
+            // Plans: the objective is nearly flat along some directions at these weights, so
+            // Clarabel's 1e-8 stop leaves its plan up to about 1e-3 of taup_max away.
+            eprintln!(
+                "{:?}: plans differ by up to {max_diff:.1e} of taup_max",
+                tuning.kind
+            );
+            assert!(
+                max_diff <= 1e-3,
+                "{:?}: plans {max_diff:.1e} of taup_max apart",
+                tuning.kind
+            );
+            assert!(
+                soft_active * 10 >= cases,
+                "{:?}: soft rows active in only {soft_active} of {cases} QPs",
+                tuning.kind
+            );
+        }
+    }
+
     #[test]
     fn failed_solve_falls_back_to_the_shifted_plan() {
         let tun = crate::tuning::Tuning::default_tuning().torque;
         let n = tun.np;
-        let mut mpc = TorqueMpc::new(&tun, 0.01, 1e4).unwrap();
+        let mut mpc = TorqueMpc::new(&tun, 0.01, 1e4, QpSolver::default()).unwrap();
         let eta_ref = vec![0.01; n];
         let rate_ref = vec![0.0; n];
         let taup_ref = vec![0.0; n];
