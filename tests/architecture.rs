@@ -13,7 +13,13 @@ use serde_json::Value;
 fn graph() -> HashMap<String, Vec<String>> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
-        .args(["metadata", "--format-version", "1", "--no-deps", "--offline"])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("run cargo metadata");
@@ -97,9 +103,20 @@ fn physics_and_control_know_nothing_of_fmi() {
         "quad-controller",
         "quad-sim",
         "study-metrics",
+        "dense-qp",
     ] {
         assert_free_of(&g, c, &FMI);
     }
+}
+
+/// The QP solver is generic: it knows neither quadcopters nor FMI.
+#[test]
+fn the_qp_solver_is_generic() {
+    let g = graph();
+    let mut banned = QUADCOPTER.to_vec();
+    banned.extend(FMI);
+    assert_free_of(&g, "dense-qp", &banned);
+    assert!(closure(&g, "quad-controller").contains("dense-qp"));
 }
 
 #[test]
