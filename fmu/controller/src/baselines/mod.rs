@@ -460,7 +460,46 @@ mod tests {
     }
 }
 
-/// Closed-loop helpers shared by the PID and LQR unit tests.
+/// The shared checks of `test_support` as `#[test]` functions, for a baseline's test module
+/// with a `make` constructor in scope.
+#[cfg(test)]
+macro_rules! common_tests {
+    ($make:ident) => {
+        #[test]
+        fn step_input_respects_saturation() {
+            ts::step_input_respects_saturation($make);
+        }
+
+        #[test]
+        fn save_load_is_bitwise() {
+            ts::save_load_is_bitwise($make);
+        }
+
+        #[test]
+        fn reset_restores_construction() {
+            ts::reset_restores_construction($make);
+        }
+
+        #[test]
+        fn previous_thrust_is_the_rate_clamps_start() {
+            ts::previous_thrust_is_the_rate_clamps_start($make);
+        }
+
+        #[test]
+        fn non_finite_measurement_is_contained() {
+            ts::non_finite_measurement_is_contained($make);
+        }
+
+        #[test]
+        fn load_state_rejects_bad_input() {
+            ts::load_state_rejects_bad_input($make);
+        }
+    };
+}
+#[cfg(test)]
+pub(crate) use common_tests;
+
+/// Closed-loop helpers shared by the baselines' unit tests.
 #[cfg(test)]
 pub(crate) mod test_support {
     use crate::controller::{Controller, Diagnostics};

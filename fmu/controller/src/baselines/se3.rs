@@ -432,35 +432,8 @@ mod tests {
         assert!(e.contains("hover thrust"), "{e}");
     }
 
-    #[test]
-    fn step_input_respects_saturation() {
-        ts::step_input_respects_saturation(make);
-    }
-
-    #[test]
-    fn save_load_is_bitwise() {
-        ts::save_load_is_bitwise(make);
-    }
-
-    #[test]
-    fn reset_restores_construction() {
-        ts::reset_restores_construction(make);
-    }
-
-    #[test]
-    fn previous_thrust_is_the_rate_clamps_start() {
-        ts::previous_thrust_is_the_rate_clamps_start(make);
-    }
-
-    #[test]
-    fn non_finite_measurement_is_contained() {
-        ts::non_finite_measurement_is_contained(make);
-    }
-
-    #[test]
-    fn load_state_rejects_bad_input() {
-        ts::load_state_rejects_bad_input(make);
-    }
+    // The checks every baseline must pass (test_support).
+    crate::baselines::common_tests!(make);
 
     /// The horizontal cascade of the default gains (x axis, linearised about hover, sampled at
     /// `dt`, nothing clipped) is stable with the least damping the module docs give: Lee's law
