@@ -484,6 +484,8 @@ impl AttitudeMpc {
         let umax = [self.tun.t_max, self.tun.angle_max, self.tun.angle_max];
         let du = [self.tun.dt_max, self.tun.dangle_max, self.tun.dangle_max];
         for c in 0..3 {
+            // `u_prev` is inside `[umin, umax]` (`set_previous_*` and `load` clip it there, and
+            // so does this clip), so `lo <= u_prev <= hi`: the clamp is ordered.
             let lo = umin[c].max(self.u_prev[c] - du[c]);
             let hi = umax[c].min(self.u_prev[c] + du[c]);
             let v = self.plan[0][c];
@@ -499,10 +501,35 @@ impl AttitudeMpc {
 
     /// Sets the previous thrust `u_{-1}[0]` and the thrust of the (not yet used) plan; only
     /// meaningful before the first step (`Controller::set_previous_thrust`).
+    ///
+    /// A thrust outside `[T_min, T_max]` starts from the nearest bound, and a non-finite one is
+    /// ignored, as by the baselines: the first QP's rate rows are taken against `u_{-1}`, so a
+    /// `u_{-1}` more than `dT_max` outside the box would make it infeasible, and keeping `u_{-1}`
+    /// inside the box is what orders the clip in `step` (docs/design.md §11).
     pub fn set_previous_thrust(&mut self, thrust: f64) {
+        if !thrust.is_finite() {
+            return;
+        }
+        let thrust = thrust.clamp(self.tun.t_min, self.tun.t_max);
         self.u_prev[0] = thrust;
         for u in &mut self.plan {
             u[0] = thrust;
+        }
+    }
+
+    /// Sets the previous planned angles `u_{-1}[1..3]` and those of the (not yet used) plan,
+    /// clipped into the angle box: a start off the reference plans from the measured tilt
+    /// (docs/design.md §4.6). Only meaningful before the first step.
+    pub fn set_previous_angles(&mut self, angles: [f64; 2]) {
+        let a = self.tun.angle_max;
+        for (c, v) in angles.iter().enumerate() {
+            if v.is_finite() {
+                let v = v.clamp(-a, a);
+                self.u_prev[1 + c] = v;
+                for u in &mut self.plan {
+                    u[1 + c] = v;
+                }
+            }
         }
     }
 
@@ -527,6 +554,12 @@ impl AttitudeMpc {
 
     pub fn load(&mut self, s: &[f64]) {
         self.u_prev.copy_from_slice(&s[..3]);
+        // Keep `u_{-1}` inside the input box (a saved state always is; a hand-made one may not
+        // be), which orders the clip in `step`.
+        let a = self.tun.angle_max;
+        self.u_prev[0] = self.u_prev[0].clamp(self.tun.t_min, self.tun.t_max);
+        self.u_prev[1] = self.u_prev[1].clamp(-a, a);
+        self.u_prev[2] = self.u_prev[2].clamp(-a, a);
         for (k, u) in self.plan.iter_mut().enumerate() {
             u.copy_from_slice(&s[3 + 3 * k..6 + 3 * k]);
         }

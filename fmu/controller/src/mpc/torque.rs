@@ -262,6 +262,8 @@ impl TorqueMpc {
         } else {
             a.plan.copy_from_slice(&a.qp.x[..n]);
         }
+        // `prev` is inside `[-taup_max, taup_max]` (0 at the start, clipped on load, and the
+        // result of this clip), so `lo <= prev <= hi`: the clamp is ordered (docs/design.md §6.6).
         let lo = (-tun.taup_max).max(a.prev - tun.dtaup_max);
         let hi = tun.taup_max.min(a.prev + tun.dtaup_max);
         let v = a.plan[0];
@@ -304,7 +306,8 @@ impl TorqueMpc {
         let n = self.n;
         for (k, a) in self.axes.iter_mut().enumerate() {
             let base = k * (n + 1);
-            a.prev = s[base];
+            // Inside the hard box, as every applied tau' is: orders the clip in `step_axis`.
+            a.prev = s[base].clamp(-self.tun.taup_max, self.tun.taup_max);
             a.plan.copy_from_slice(&s[base + 1..base + 1 + n]);
         }
         let mut k = 3 * (n + 1);
