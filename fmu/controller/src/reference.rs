@@ -22,6 +22,7 @@
 mod bspline;
 mod design;
 mod jet;
+pub mod join;
 #[cfg(test)]
 mod tests;
 
@@ -562,6 +563,43 @@ impl Reference {
         flat_sample(&self.model, pos, [vel, acc, jerk, snap], self.cfg.psi)
     }
 
+    /// The flat outputs' derivatives at `t`: position, velocity, acceleration, jerk, snap and
+    /// crackle per axis (`[order][axis]`), clamped to `[t_start, t_end]` as [`Self::sample`]
+    /// (at rest outside). The joining reference (docs/design.md §4.6) adds its correction to
+    /// these and maps the sum through [`flat_outputs`]. No heap allocation.
+    pub fn derivs(&self, t: f64) -> [[f64; 3]; REST_ORDERS + 2] {
+        let mut out = [[0.0; 3]; REST_ORDERS + 2];
+        if t.is_nan() || t <= self.t_start() {
+            out[0] = self.rest_start.pos;
+            return out;
+        }
+        if t >= self.t_end() {
+            out[0] = self.rest_end.pos;
+            return out;
+        }
+        let j = self.span_t0.partition_point(|&a| a <= t).saturating_sub(1);
+        let span = &self.spans[j];
+        let s = (t - span.t0) * span.inv_h;
+        let d = self.eval_span(j, s);
+        out[..=REST_ORDERS].copy_from_slice(&d);
+        // Crackle: the time derivative of the snap row, `sum_k d[4][k] (k - 4) s^(k - 5) / h`.
+        let p = self.cfg.degree;
+        for (ax, o) in out[REST_ORDERS + 1].iter_mut().enumerate() {
+            let c = &span.d[ax][REST_ORDERS];
+            let mut v = 0.0;
+            for k in (REST_ORDERS + 1..=p).rev() {
+                v = v * s + c[k] * (k - REST_ORDERS) as f64;
+            }
+            *o = v * span.inv_h;
+        }
+        out
+    }
+
+    /// The controller's model the flat map of this reference uses.
+    pub fn model(&self) -> &QuadParams {
+        &self.model
+    }
+
     /// Position and derivatives 1..=4 on span `j` at normalised time `s` in `[0, 1]`.
     fn eval_span(&self, j: usize, s: f64) -> [[f64; 3]; REST_ORDERS + 1] {
         let span = &self.spans[j];
@@ -632,8 +670,9 @@ impl Reference {
     }
 }
 
-/// The flat sample from position and derivatives `[vel, acc, jerk, snap]`.
-fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) -> RefSample {
+/// The flat sample from position and derivatives `[vel, acc, jerk, snap]` (docs/design.md §4.3):
+/// the flat map callable on given derivatives, as the joining reference needs it (§4.6).
+pub fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) -> RefSample {
     let [vel, acc, jerk, snap] = d;
     let (t, phi, theta) = flat_jets(model, vel, acc, jerk, snap, psi, [0.0; 3]);
     RefSample {
@@ -646,6 +685,30 @@ fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) ->
         eta_dot: [phi.d, theta.d, 0.0],
         eta_ddot: [phi.dd, theta.dd, 0.0],
         thrust: t.v,
+    }
+}
+
+/// What the bound check of a joining reference (docs/design.md §4.6) reads of the flat map at
+/// one time: the thrust and its rate, roll and pitch with their first two derivatives.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlatOutputs {
+    pub thrust: f64,
+    pub thrust_dot: f64,
+    pub eta: [f64; 2],
+    pub eta_dot: [f64; 2],
+    pub eta_ddot: [f64; 2],
+}
+
+/// The flat map (docs/design.md §4.3) of the derivatives `[vel, acc, jerk, snap]` at the constant
+/// yaw `psi`, with the thrust's rate (the jet's first derivative). No disturbance.
+pub fn flat_outputs(model: &QuadParams, d: &[[f64; 3]; 4], psi: f64) -> FlatOutputs {
+    let (t, phi, theta) = flat_jets(model, d[0], d[1], d[2], d[3], psi, [0.0; 3]);
+    FlatOutputs {
+        thrust: t.v,
+        thrust_dot: t.d,
+        eta: [phi.v, theta.v],
+        eta_dot: [phi.d, theta.d],
+        eta_ddot: [phi.dd, theta.dd],
     }
 }
 

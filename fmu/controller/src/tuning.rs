@@ -85,6 +85,20 @@ pub struct Tuning {
     pub slack_weight: f64,
     /// Number of B-spline control points per axis of the reference (docs/design.md §4: 16 to 20).
     pub n_ctrl: usize,
+    /// Joining reference at the first step (docs/design.md §4.6): 1 joins from a start off the
+    /// reference, 0 tracks the base reference from wherever the vehicle is.
+    pub join_start: f64,
+    /// Fraction of each limit the join's correction alone may take in its first length
+    /// (docs/design.md §4.6), in `(0, 1]`.
+    pub join_share: f64,
+    /// In-flight re-plan (docs/design.md §4.6): a new join from the current state when the
+    /// position error to the tracked reference exceeds this (m); 0 never re-plans in flight.
+    pub replan_err: f64,
+    /// Hysteresis of the in-flight re-plan (m): after one, the next needs the error to have come
+    /// back below this first; in `[0, replan_err)`.
+    pub replan_rearm: f64,
+    /// Shortest time between two in-flight re-plans (s).
+    pub replan_cooldown: f64,
     /// The QP solver of both MPC layers (docs/design.md §12.1); not a tuning of the control law:
     /// both give the same answers to the solvers' tolerances.
     #[serde(default)]
@@ -136,6 +150,12 @@ impl Tuning {
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
+            // The paper has no joining reference (docs/design.md §4.6): none in `paper`.
+            join_start: 0.0,
+            join_share: 0.5,
+            replan_err: 0.0,
+            replan_rearm: 0.05,
+            replan_cooldown: 2.0,
             qp_solver: QpSolver::ActiveSet,
         }
     }
@@ -159,6 +179,12 @@ impl Tuning {
         // layer does not model, overshoots into a saturated oscillation: from a 5 cm offset it
         // diverged. 200 on the terminal velocities makes 5 and 20 cm offsets converge (README).
         t.attitude.qtx[3..].fill(200.0);
+        // Region of attraction (docs/design.md §4.6, docs/region-of-attraction.md): from a
+        // start off the reference, and past 0.15 m of error in flight, track a joining reference
+        // from where the vehicle is. 0.15 m is above `mpc`'s 0.128 m peak error in the nominal
+        // gust of scenario 2, so neither paper scenario re-plans.
+        t.join_start = 1.0;
+        t.replan_err = 0.15;
         t
     }
 
@@ -223,6 +249,39 @@ impl Tuning {
         }
         if !(self.slack_weight.is_finite() && self.slack_weight > 0.0) {
             return Err("slack weight must be finite and > 0".into());
+        }
+        if self.join_start != 0.0 && self.join_start != 1.0 {
+            return Err(format!(
+                "join_start = {} must be 0 (no join) or 1 (join from a start off the reference)",
+                self.join_start
+            ));
+        }
+        if !(self.join_share.is_finite() && self.join_share > 0.0 && self.join_share <= 1.0) {
+            return Err(format!(
+                "join_share = {} must be in (0, 1]",
+                self.join_share
+            ));
+        }
+        if !(self.replan_err.is_finite() && self.replan_err >= 0.0) {
+            return Err(format!(
+                "replan_err = {} m must be finite and >= 0 (0: no re-plan in flight)",
+                self.replan_err
+            ));
+        }
+        if !(self.replan_rearm.is_finite()
+            && self.replan_rearm >= 0.0
+            && (self.replan_err == 0.0 || self.replan_rearm < self.replan_err))
+        {
+            return Err(format!(
+                "replan_rearm = {} m must be finite, >= 0 and below replan_err = {} m",
+                self.replan_rearm, self.replan_err
+            ));
+        }
+        if !(self.replan_cooldown.is_finite() && self.replan_cooldown >= 0.0) {
+            return Err(format!(
+                "replan_cooldown = {} s must be finite and >= 0",
+                self.replan_cooldown
+            ));
         }
         Ok(())
     }
@@ -320,6 +379,41 @@ impl quad_model::Fields for Tuning {
             "",
             "L1 penalty on the slack of the soft angle constraints",
             slack_weight
+        ),
+        field!(
+            "join_start",
+            "",
+            "",
+            "1: track a joining reference from a start off the reference, 0: none (docs/design.md §4.6)",
+            join_start
+        ),
+        field!(
+            "join_share",
+            "",
+            "",
+            "fraction of each limit the join's correction takes in its first length (docs/design.md §4.6)",
+            join_share
+        ),
+        field!(
+            "replan_err",
+            "m",
+            "",
+            "re-plan a join in flight past this position error to the tracked reference; 0: never (docs/design.md §4.6)",
+            replan_err
+        ),
+        field!(
+            "replan_rearm",
+            "m",
+            "",
+            "after an in-flight re-plan, the error must come back below this before the next (hysteresis)",
+            replan_rearm
+        ),
+        field!(
+            "replan_cooldown",
+            "s",
+            "",
+            "shortest time between two in-flight re-plans",
+            replan_cooldown
         ),
         field!("att_Qx", numbered ATT_STATE, "", "", "attitude layer state weight (Table 2)", attitude.qx),
         field!("att_Qu", numbered ATT_INPUT, "", "", "attitude layer input weight (Table 2)", attitude.qu),

@@ -4,8 +4,13 @@
 //! `mpc_dob` adds a disturbance observer whose estimate enters the attitude model and re-targets
 //! its input reference (docs/design.md §9).
 //!
+//! Off the reference (a perturbed start, or far off in flight) it tracks a joining reference
+//! from where the vehicle is (docs/design.md §4.6, `reference::join`): closed form, designed in
+//! a bounded number of operations inside the step.
+//!
 //! Everything a step needs is allocated at construction; `step` does not touch the heap apart
-//! from what Clarabel's `solve` does internally (see `tests/no_alloc.rs` and the README).
+//! from what Clarabel's `solve` does internally (see `tests/no_alloc.rs` and the README), also
+//! at the steps that design a join.
 
 pub mod attitude;
 pub mod observer;
@@ -16,6 +21,7 @@ use crate::controller::{
     Controller, ControllerError, ControllerKind, Diagnostics, LayerStats, SolveStatus,
 };
 use crate::ctc::ctc_torque;
+use crate::reference::join::{self, Join, JoinLimits, JoinReport, Tracked, YawJoin};
 use crate::reference::{RefSample, Reference};
 use crate::tuning::Tuning;
 use attitude::AttitudeMpc;
@@ -33,7 +39,10 @@ pub struct TwoLayerMpc {
     kind: ControllerKind,
     dt: f64,
     model: QuadParams,
-    reference: Arc<Reference>,
+    /// The base reference, joined from the vehicle's state when that was off it.
+    track: Tracked,
+    tuning: Tuning,
+    join_limits: JoinLimits,
     att: AttitudeMpc,
     tq: TorqueMpc,
     obs: Option<DisturbanceObserver>,
@@ -44,7 +53,39 @@ pub struct TwoLayerMpc {
     rate_ref: Vec<f64>,
     taup_ref: Vec<f64>,
     step_count: u64,
+    /// The disturbance acceleration a vehicle held at rest by `T_prev0` shows against the model
+    /// (`set_previous_thrust`): the observer's prior and the model of `mpc`'s joins.
+    d_prior: [f64; 3],
+    /// In-flight re-plan: armed (hysteresis, docs/design.md §4.6) and the first step at which it
+    /// may act (cooldown).
+    armed: bool,
+    next_replan: u64,
+    stats: JoinStats,
 }
+
+/// What the joins of a run did (docs/design.md §4.6), for studies and the cost report; not part
+/// of the saved state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JoinStats {
+    /// Joins designed (at the start and in flight), and of them in flight.
+    pub joins: u32,
+    pub replans: u32,
+    /// The last design.
+    pub last: Option<JoinReport>,
+    /// Yaw join: lengths tried (0: none).
+    pub yaw_tries: usize,
+    /// Wall time of the last design (s), position and yaw together.
+    pub last_design_time: f64,
+    /// The longest design (s).
+    pub max_design_time: f64,
+}
+
+/// Deviations of position (m), velocity (m/s), acceleration (m/s^2) and jerk (m/s^3) from the
+/// base reference at the first step above which the controller joins (docs/design.md §4.6); a
+/// start at rest on the reference is below all of them and runs exactly as without joins.
+const JOIN_THRESHOLD: [f64; 4] = [1e-3; 4];
+/// Yaw offset (rad) and rate (rad/s) above which the first step designs a yaw join.
+const YAW_THRESHOLD: [f64; 2] = [1e-3; 2];
 
 impl TwoLayerMpc {
     /// `with_observer` selects `mpc_dob`. The tuning must be valid (`Tuning::validate`).
@@ -81,6 +122,7 @@ impl TwoLayerMpc {
             .collect();
         let att = AttitudeMpc::new(&tuning.attitude, dt, model, &refs, tuning.qp_solver)?;
         let tq = TorqueMpc::new(&tuning.torque, dt, tuning.slack_weight, tuning.qp_solver)?;
+        let join_limits = JoinLimits::new(tuning, model, reference.config().psi)?;
         Ok(Self {
             kind: if with_observer {
                 ControllerKind::MpcDob
@@ -89,7 +131,9 @@ impl TwoLayerMpc {
             },
             dt,
             model: *model,
-            reference,
+            track: Tracked::new(reference),
+            tuning: *tuning,
+            join_limits,
             att,
             tq,
             obs: with_observer.then(|| DisturbanceObserver::new(model, dt, bandwidth)),
@@ -98,13 +142,128 @@ impl TwoLayerMpc {
             rate_ref: vec![0.0; nt],
             taup_ref: vec![0.0; nt],
             step_count: 0,
+            d_prior: [0.0; 3],
+            armed: true,
+            next_replan: 0,
+            stats: JoinStats::default(),
         })
     }
 
     fn state_len(&self) -> usize {
-        4 + self.att.state_len() + self.tq.state_len() + OBSERVER_STATE_LEN
+        4 + self.att.state_len() + self.tq.state_len() + OBSERVER_STATE_LEN + JOIN_STATE_LEN
+    }
+
+    /// The reference tracked now (the base reference, joined if the vehicle was off it).
+    pub fn tracked(&self) -> &Tracked {
+        &self.track
+    }
+
+    /// What the joins did so far.
+    pub fn join_stats(&self) -> JoinStats {
+        self.stats
+    }
+
+    /// Steps of the in-flight re-plan's cooldown.
+    fn cooldown_steps(&self) -> u64 {
+        (self.tuning.replan_cooldown / self.dt).round() as u64
+    }
+
+    /// docs/design.md §4.6: at the first step, a join from a start off the reference (and a yaw
+    /// join from a yaw off it); in flight, a join from the current state once the position error
+    /// to the tracked reference passes `replan_err`, at most once per `replan_cooldown`, and
+    /// again only after the vehicle came back within `replan_rearm` of the base reference.
+    fn maybe_join(&mut self, t: f64, y: &State, eta_dot: [f64; 3], d_hat: [f64; 3]) {
+        let dist = |r: &RefSample| {
+            (0..3)
+                .map(|i| (y.pos[i] - r.pos[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        if self.step_count == 0 {
+            if self.tuning.join_start == 1.0 {
+                self.start_join(t, y, eta_dot);
+            }
+            return;
+        }
+        if self.tuning.replan_err <= 0.0 {
+            return;
+        }
+        if !self.armed && dist(&self.track.base().sample(t)) < self.tuning.replan_rearm {
+            self.armed = true;
+        }
+        if self.armed
+            && self.step_count >= self.next_replan
+            && dist(&self.track.sample(t)) > self.tuning.replan_err
+        {
+            let start = Instant::now();
+            let d = if self.obs.is_some() {
+                d_hat
+            } else {
+                self.d_prior
+            };
+            let thrust = self.att.u_prev()[0];
+            let init = join::vehicle_derivs(&self.model, y.pos, y.vel, y.eta, eta_dot, thrust, d);
+            self.design_join(t, init);
+            self.stats.replans += 1;
+            self.armed = false;
+            self.next_replan = self.step_count + self.cooldown_steps();
+            self.record_design_time(start);
+        }
+    }
+
+    fn start_join(&mut self, t: f64, y: &State, eta_dot: [f64; 3]) {
+        let start = Instant::now();
+        let r = self.track.base().sample(t);
+        let d_psi = wrap(y.eta[2] - r.eta[2]);
+        let mut designed = false;
+        if d_psi.abs() > YAW_THRESHOLD[0] || eta_dot[2].abs() > YAW_THRESHOLD[1] {
+            let (yj, tries) = YawJoin::design(t, d_psi, eta_dot[2], &self.join_limits);
+            self.track.set_yaw(Some(yj));
+            self.stats.yaw_tries = tries;
+            designed = true;
+        }
+        let thrust = self.att.u_prev()[0];
+        let init = join::vehicle_derivs(
+            &self.model,
+            y.pos,
+            y.vel,
+            y.eta,
+            eta_dot,
+            thrust,
+            self.d_prior,
+        );
+        let b = self.track.base().derivs(t);
+        let off = (0..4).any(|k| (0..3).any(|i| (init[k][i] - b[k][i]).abs() > JOIN_THRESHOLD[k]));
+        if off {
+            self.design_join(t, init);
+            // The first plan starts from what the vehicle does: its tilt, clipped into the box.
+            self.att.set_previous_angles([y.eta[0], y.eta[1]]);
+            self.armed = false;
+            self.next_replan = self.cooldown_steps();
+            designed = true;
+        }
+        if designed {
+            self.record_design_time(start);
+        }
+    }
+
+    fn design_join(&mut self, t: f64, init: [[f64; 3]; 4]) {
+        let (j, report) = join::design(self.track.base(), t, init, &self.join_limits);
+        self.track.set_join(Some(j));
+        self.stats.joins += 1;
+        self.stats.last = Some(report);
+    }
+
+    fn record_design_time(&mut self, start: Instant) {
+        let el = start.elapsed().as_secs_f64();
+        self.stats.last_design_time = el;
+        self.stats.max_design_time = self.stats.max_design_time.max(el);
     }
 }
+
+/// Saved join state: join flag, `t0`, length, deviations (12); yaw join flag, `t0`, length,
+/// offset, rate; armed flag, next re-plan step; the prior disturbance (3).
+const JOIN_STATE_LEN: usize = 15 + 5 + 2 + 3;
 
 /// The torque layer's figures of one step: the three axis QPs' wall times and iterations
 /// summed, and the worst status (any failed axis makes the layer `Failed`).
@@ -135,14 +294,15 @@ impl Controller for TwoLayerMpc {
             Some(o) => o.update(y.vel, y.eta),
             None => [0.0; 3],
         };
+        let eta_dot = eta_dot_from_omega(y.eta, y.omega);
+        self.maybe_join(t, y, eta_dot, d_hat);
         for (s, r) in self.refs.iter_mut().enumerate() {
-            *r = self.reference.sample(t + s as f64 * self.dt);
+            *r = self.track.sample(t + s as f64 * self.dt);
         }
         let x0 = [y.pos[0], y.pos[1], y.pos[2], y.vel[0], y.vel[1], y.vel[2]];
         let att_stats = self.att.step(x0, y.eta[2], &self.refs, d_hat);
         let u = self.att.plan()[0];
 
-        let eta_dot = eta_dot_from_omega(y.eta, y.omega);
         let nt = self.tq.horizon();
         let mut tq_stats = [LayerStats::default(); 3];
         let mut taup = [0.0; 3];
@@ -181,6 +341,21 @@ impl Controller for TwoLayerMpc {
         let tau = ctc_torque(&self.model, y.eta, eta_dot, taup);
         if let Some(o) = &mut self.obs {
             o.record(y.vel, y.eta, u[0]);
+            // Which applied inputs sit at a box bound, for the observer's conditional
+            // integration (docs/design.md §5.6).
+            let a = &self.tuning.attitude;
+            let lo = [a.t_min, -a.angle_max, -a.angle_max];
+            let hi = [a.t_max, a.angle_max, a.angle_max];
+            o.record_saturation(std::array::from_fn(|c| {
+                let tol = 1e-6 * (hi[c] - lo[c]);
+                if u[c] >= hi[c] - tol {
+                    1.0
+                } else if u[c] <= lo[c] + tol {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }));
         }
         self.step_count += 1;
         let diag = Diagnostics {
@@ -195,8 +370,17 @@ impl Controller for TwoLayerMpc {
         (Wrench { thrust: u[0], tau }, diag)
     }
 
+    /// Also the observer's prior (`mpc_dob`, docs/design.md §5.6, §11): a vehicle at rest held by
+    /// the thrust `T_prev0` feels the vertical disturbance `g - T_prev0/m` against the model, so
+    /// the estimate starts there instead of at zero (zero when `T_prev0` is the model's hover).
+    /// The thrust is clipped into `[T_min, T_max]` (a non-finite one is ignored).
     fn set_previous_thrust(&mut self, thrust: f64) {
         self.att.set_previous_thrust(thrust);
+        let held = self.att.u_prev()[0];
+        self.d_prior = [0.0, 0.0, self.model.g - held / self.model.m];
+        if let Some(o) = &mut self.obs {
+            o.set_prior(self.d_prior);
+        }
     }
 
     fn reset(&mut self) {
@@ -206,6 +390,12 @@ impl Controller for TwoLayerMpc {
             o.reset();
         }
         self.step_count = 0;
+        self.track.set_join(None);
+        self.track.set_yaw(None);
+        self.d_prior = [0.0; 3];
+        self.armed = true;
+        self.next_replan = 0;
+        self.stats = JoinStats::default();
     }
 
     /// Layout: tag, attitude horizon, torque horizon, step counter, attitude state (previous
@@ -223,6 +413,22 @@ impl Controller for TwoLayerMpc {
             Some(o) => o.save(&mut out),
             None => out.extend_from_slice(&[0.0; OBSERVER_STATE_LEN]),
         }
+        match self.track.join() {
+            Some(j) => {
+                out.extend_from_slice(&[1.0, j.t0, j.len]);
+                for d in &j.dev {
+                    out.extend_from_slice(d);
+                }
+            }
+            None => out.extend_from_slice(&[0.0; 15]),
+        }
+        match self.track.yaw() {
+            Some(y) => out.extend_from_slice(&[1.0, y.t0, y.len, y.d0, y.r0]),
+            None => out.extend_from_slice(&[0.0; 5]),
+        }
+        out.push(f64::from(u8::from(self.armed)));
+        out.push(self.next_replan as f64);
+        out.extend_from_slice(&self.d_prior);
         out
     }
 
@@ -252,6 +458,31 @@ impl Controller for TwoLayerMpc {
                 s[3]
             )));
         }
+        let j = s.len() - JOIN_STATE_LEN;
+        let js = &s[j..];
+        let flag = |v: f64, what: &str| {
+            if v == 0.0 || v == 1.0 {
+                Ok(v == 1.0)
+            } else {
+                Err(ControllerError::State(format!(
+                    "{what} flag {v} is not 0 or 1"
+                )))
+            }
+        };
+        let has_join = flag(js[0], "join")?;
+        let has_yaw = flag(js[15], "yaw join")?;
+        let armed = flag(js[20], "re-plan armed")?;
+        if (has_join && js[2] <= 0.0) || (has_yaw && js[17] <= 0.0) {
+            return Err(ControllerError::State(
+                "a saved join has a length <= 0".into(),
+            ));
+        }
+        if js[21] < 0.0 || js[21].fract() != 0.0 {
+            return Err(ControllerError::State(format!(
+                "next re-plan step {} is not a count",
+                js[21]
+            )));
+        }
         self.step_count = s[3] as u64;
         let mut k = 4;
         self.att.load(&s[k..k + self.att.state_len()]);
@@ -261,6 +492,20 @@ impl Controller for TwoLayerMpc {
         if let Some(o) = &mut self.obs {
             o.load(&s[k..k + OBSERVER_STATE_LEN]);
         }
+        self.track.set_join(has_join.then(|| Join {
+            t0: js[1],
+            len: js[2],
+            dev: std::array::from_fn(|d| [js[3 + 3 * d], js[4 + 3 * d], js[5 + 3 * d]]),
+        }));
+        self.track.set_yaw(has_yaw.then_some(YawJoin {
+            t0: js[16],
+            len: js[17],
+            d0: js[18],
+            r0: js[19],
+        }));
+        self.armed = armed;
+        self.next_replan = js[21] as u64;
+        self.d_prior = [js[22], js[23], js[24]];
         Ok(())
     }
 }

@@ -11,6 +11,14 @@
 //! `z^2 - (2 - l1 - l2 dt) z + (1 - l1)`, so poles `z1, z2` give `l1 = 1 - z1 z2`,
 //! `l2 = (1 - z1)(1 - z2)/dt`. Both poles are placed at `exp(-omega dt)`.
 
+//!
+//! Anti-windup (docs/design.md §5.6): while the applied `T`, `phi*` or `theta*` sits at a bound, an
+//! update of `d_hat` that would push the re-targeted input (the flat map of `a_ref - d_hat`)
+//! further past that bound is not taken (conditional integration); the velocity estimate still
+//! is. Prior (docs/design.md §11): a vehicle held at rest by `T_prev0` shows the disturbance
+//! `g - T_prev0/m` against the model, so the estimate starts there.
+
+use crate::reference::flat_thrust_angles;
 use quad_model::QuadParams;
 use quad_model::kinematics::r_e3;
 
@@ -36,10 +44,13 @@ pub struct DisturbanceObserver {
     prev_v: [f64; 3],
     prev_eta: [f64; 3],
     prev_thrust: f64,
+    /// Where the applied `[T, phi*, theta*]` sat at the last sample: `-1` at its lower bound,
+    /// `1` at its upper bound, `0` inside (conditional integration, `update`).
+    prev_sat: [f64; 3],
 }
 
 /// Number of f64 in the saved state.
-pub const OBSERVER_STATE_LEN: usize = 3 + 3 + 1 + 3 + 3 + 1;
+pub const OBSERVER_STATE_LEN: usize = 3 + 3 + 1 + 3 + 3 + 1 + 3;
 
 impl DisturbanceObserver {
     pub fn new(model: &QuadParams, dt: f64, bandwidth: f64) -> Self {
@@ -55,6 +66,7 @@ impl DisturbanceObserver {
             prev_v: [0.0; 3],
             prev_eta: [0.0; 3],
             prev_thrust: 0.0,
+            prev_sat: [0.0; 3],
         }
     }
 
@@ -79,9 +91,41 @@ impl DisturbanceObserver {
             let pred = self.v_hat[i] + self.dt * (0.5 * (a0[i] + a1[i]) + self.d_hat[i]);
             let e = v[i] - pred;
             self.v_hat[i] = pred + self.l1 * e;
-            self.d_hat[i] += self.l2 * e;
+            let mut d_new = self.d_hat;
+            d_new[i] += self.l2 * e;
+            if !self.winds_up(v, eta[2], d_new) {
+                self.d_hat = d_new;
+            }
         }
         self.d_hat
+    }
+
+    /// Whether moving the estimate to `d_new` pushes an input that sits at a bound further out
+    /// (the re-targeted input's change, at zero reference acceleration and the measured
+    /// velocity and yaw).
+    fn winds_up(&self, v: [f64; 3], psi: f64, d_new: [f64; 3]) -> bool {
+        if self.prev_sat.iter().all(|s| *s == 0.0) {
+            return false;
+        }
+        let f = |d| {
+            let (t, p, q) = flat_thrust_angles(&self.model, [0.0; 3], v, psi, d);
+            [t, p, q]
+        };
+        let (old, new) = (f(self.d_hat), f(d_new));
+        (0..3).any(|c| self.prev_sat[c] * (new[c] - old[c]) > 0.0)
+    }
+
+    /// Records which of the applied `[T, phi*, theta*]` sit at a bound (`-1`, `0`, `1`).
+    pub fn record_saturation(&mut self, sat: [f64; 3]) {
+        self.prev_sat = sat;
+    }
+
+    /// Sets the estimate before the first sample (`TwoLayerMpc::set_previous_thrust`). Ignored
+    /// after the first sample.
+    pub fn set_prior(&mut self, d: [f64; 3]) {
+        if !self.has_prev {
+            self.d_hat = d;
+        }
     }
 
     /// Records what was measured and applied at `t_k`, for the prediction to `t_{k+1}`.
@@ -103,6 +147,7 @@ impl DisturbanceObserver {
         self.prev_v = [0.0; 3];
         self.prev_eta = [0.0; 3];
         self.prev_thrust = 0.0;
+        self.prev_sat = [0.0; 3];
     }
 
     pub fn save(&self, out: &mut Vec<f64>) {
@@ -112,6 +157,7 @@ impl DisturbanceObserver {
         out.extend_from_slice(&self.prev_v);
         out.extend_from_slice(&self.prev_eta);
         out.push(self.prev_thrust);
+        out.extend_from_slice(&self.prev_sat);
     }
 
     pub fn load(&mut self, s: &[f64]) {
@@ -121,6 +167,7 @@ impl DisturbanceObserver {
         self.prev_v.copy_from_slice(&s[7..10]);
         self.prev_eta.copy_from_slice(&s[10..13]);
         self.prev_thrust = s[13];
+        self.prev_sat.copy_from_slice(&s[14..17]);
     }
 }
 
