@@ -137,10 +137,22 @@ const CHECK_NAMES: [&str; 17] = [
 
 /// Counts the samples that break any of `b` (see the crate docs for the four groups).
 pub fn violations(samples: &[Sample], b: &Bounds, hover_thrust: f64) -> Violations {
+    violations_from(samples, b, hover_thrust, [0.0, 0.0])
+}
+
+/// As [`violations`], with the planned angles before the first sample `star_before` (rad)
+/// instead of level: a start with the vehicle tilted, where the controller's previous planned
+/// angles are the measured tilt (docs/design.md §4.6).
+pub fn violations_from(
+    samples: &[Sample],
+    b: &Bounds,
+    hover_thrust: f64,
+    star_before: [f64; 2],
+) -> Violations {
     let mut out = Violations::default();
     let mut per_bound: Vec<(String, BoundCheck)> = Vec::new();
     let mut prev_t = hover_thrust;
-    let mut prev_star = [0.0, 0.0];
+    let mut prev_star = star_before;
     let mut prev_eta = samples.first().map_or([0.0; 3], |s| s.eta);
     let mut prev_taup = [0.0; 3];
     for s in samples {

@@ -16,6 +16,8 @@
 //! error held to the end of the scenario, so a diverged run cannot look better than it was by
 //! stopping early; RMSE and max error are over the recorded samples.
 
+pub mod roa;
+
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::{
     Controller, ControllerError, ControllerKind, Diagnostics, SolveStatus,
@@ -177,6 +179,14 @@ pub struct RunOptions {
     pub previous_thrust: Option<f64>,
     /// The plant's wind instead of the scenario's (`docs/design.md §3`, e.g. Dryden turbulence).
     pub wind: Option<WindModel>,
+    /// Initial velocity (m/s), roll/pitch/yaw (rad) and body rates (rad/s) instead of rest: a
+    /// perturbed start (region of attraction, docs/region-of-attraction.md).
+    pub vel: [f64; 3],
+    pub eta: [f64; 3],
+    pub omega: [f64; 3],
+    /// Run length (s) instead of the scenario's `DURATION`; the reference holds its end point
+    /// after its last waypoint.
+    pub duration: Option<f64>,
 }
 
 /// The general study run: `scenario` from rest at the reference start plus `opts.offset`, with
@@ -201,9 +211,21 @@ pub fn run_with_options(
             opts.offset
         )));
     }
+    let start = [opts.vel, opts.eta, opts.omega];
+    if !start.iter().flatten().all(|v| v.is_finite()) {
+        return Err(ControllerError::Config(format!(
+            "initial velocity, attitude or rates {start:?} not finite"
+        )));
+    }
+    let duration = opts.duration.unwrap_or(DURATION);
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(ControllerError::Config(format!(
+            "run length {duration} s is not finite and > 0"
+        )));
+    }
     let previous_thrust = opts.previous_thrust.unwrap_or_else(|| model.hover_thrust());
     let dt = tuning.dt;
-    let n_steps = (DURATION / dt).round() as usize;
+    let n_steps = (duration / dt).round() as usize;
     let r0 = reference.sample(0.0);
     let initial = State {
         // Without an offset exactly the `docs/design.md §7` start (no `-0.0 + 0.0` sign change).
@@ -212,9 +234,9 @@ pub fn run_with_options(
         } else {
             std::array::from_fn(|i| r0.pos[i] + opts.offset[i])
         },
-        vel: [0.0; 3],
-        eta: [0.0; 3],
-        omega: [0.0; 3],
+        vel: opts.vel,
+        eta: opts.eta,
+        omega: opts.omega,
     };
     let mut plant = Plant::new(
         *model,

@@ -1,0 +1,107 @@
+//! Region-of-attraction probe (docs/region-of-attraction.md): one 30 s run per line of
+//! arguments `kind dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr` (m, m/s, deg, deg/s),
+//! or `grid` for the acceptance grid of `tests/roa.rs`.
+
+use quad_controller::controller::ControllerKind;
+use quad_controller::tuning::Tuning;
+use quad_sim::roa::{Perturbation, directions26, run_tuned};
+
+fn show(kind: ControllerKind, p: &Perturbation) -> bool {
+    // ROA_SET="name=value,...": tuning fields changed from the default (quad_model::Fields).
+    let mut t = Tuning::default_tuning();
+    if let Ok(set) = std::env::var("ROA_SET") {
+        for kv in set.split(',').filter(|s| !s.is_empty()) {
+            let (k, v) = kv.split_once('=').expect("name=value");
+            let (f, i) = <Tuning as quad_model::Fields>::find(k).expect("field");
+            (f.setter(i))(&mut t, v.parse().expect("number"));
+        }
+    }
+    let (v, r) = run_tuned(kind, &t, p).expect("run");
+    let d = r.diverged.as_ref().map_or(String::new(), |d| d.1.clone());
+    if let Ok(every) = std::env::var("ROA_TRACE") {
+        let every: usize = every.parse().expect("ROA_TRACE: samples");
+        for row in r.rows.iter().step_by(every) {
+            println!(
+                "  t {:6.2} pos {:7.3} {:7.3} {:7.3} ref {:7.3} {:7.3} {:7.3} eta {:6.2} {:6.2} {:6.2} T {:.3} star {:6.2} {:6.2}",
+                row.t,
+                row.pos[0],
+                row.pos[1],
+                row.pos[2],
+                row.pos_ref[0],
+                row.pos_ref[1],
+                row.pos_ref[2],
+                row.eta[0].to_degrees(),
+                row.eta[1].to_degrees(),
+                row.eta[2].to_degrees(),
+                row.command.thrust,
+                row.diag.phi_star.to_degrees(),
+                row.diag.theta_star.to_degrees()
+            );
+        }
+    }
+    println!(
+        "{:8} dp {:?} dv {:?} eta {:?} w {:?}: settled {} late {:.4} iae {:.3} viol {} [{}] fail {} {}",
+        kind.name(),
+        p.dp.map(|v| (v * 1000.0).round() / 1000.0),
+        p.dv.map(|v| (v * 1000.0).round() / 1000.0),
+        p.deta_deg,
+        p.dw_deg,
+        v.settled(),
+        v.late_max,
+        v.iae,
+        v.violations,
+        v.broken,
+        v.failures,
+        d
+    );
+    v.settled()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kinds = [ControllerKind::Mpc, ControllerKind::MpcDob];
+    if args.first().map(String::as_str) == Some("grid") {
+        let what = args.get(1).map_or("all", String::as_str);
+        let mut ok = 0;
+        let mut n = 0;
+        for kind in kinds {
+            for d in directions26() {
+                if what == "all" || what == "pos" {
+                    n += 1;
+                    ok += usize::from(show(
+                        kind,
+                        &Perturbation {
+                            dp: d,
+                            ..Default::default()
+                        },
+                    ));
+                }
+                if what == "all" || what == "vel" {
+                    n += 1;
+                    ok += usize::from(show(
+                        kind,
+                        &Perturbation {
+                            dv: d.map(|c| 0.5 * c),
+                            ..Default::default()
+                        },
+                    ));
+                }
+            }
+        }
+        println!("{ok}/{n} settled");
+        return;
+    }
+    let kind = ControllerKind::from_name(&args[0]).expect("kind");
+    let v: Vec<f64> = args[1..]
+        .iter()
+        .map(|s| s.parse().expect("number"))
+        .collect();
+    let g = |i: usize| v.get(i).copied().unwrap_or(0.0);
+    let p = Perturbation {
+        dp: [g(0), g(1), g(2)],
+        dv: [g(3), g(4), g(5)],
+        deta_deg: [g(6), g(7), g(8)],
+        dw_deg: [g(9), g(10), g(11)],
+    };
+    show(kind, &p);
+}

@@ -1,0 +1,151 @@
+//! Region-of-attraction runs (issue 10 item 1, docs/region-of-attraction.md): closed loops
+//! started off the reference, 30 s on the paper's scenario-1 reference (drag, no wind), the
+//! reference holding its end point after its last waypoint.
+//!
+//! A run has settled when it covers the whole run, the position error stays below
+//! [`SETTLE_ERR`] over the last [`SETTLE_WINDOW`] seconds, no enforced bound is broken (the
+//! planned angles before the first step taken as the start's tilt clipped into the angle box,
+//! which is where the MPC starts its plan, docs/design.md §4.6) and no solve failed.
+
+use crate::{RunOptions, RunResult, Scenario, bounds_of, run_with_options};
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::controller::{ControllerError, ControllerKind};
+use quad_controller::reference::ReferenceConfig;
+use quad_controller::tuning::Tuning;
+use quad_model::QuadParams;
+use std::sync::Arc;
+
+/// Position error bound over the last [`SETTLE_WINDOW`] seconds (m).
+pub const SETTLE_ERR: f64 = 0.02;
+/// Length of the settling window at the end of a run (s).
+pub const SETTLE_WINDOW: f64 = 5.0;
+/// Run length (s).
+pub const RUN_LENGTH: f64 = 30.0;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// A start perturbation from rest on the reference's first point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Perturbation {
+    /// Position (m) and velocity (m/s).
+    pub dp: [f64; 3],
+    pub dv: [f64; 3],
+    /// Roll, pitch, yaw (deg) and body rates (deg/s).
+    pub deta_deg: [f64; 3],
+    pub dw_deg: [f64; 3],
+}
+
+/// What a run did.
+#[derive(Clone, Debug)]
+pub struct Verdict {
+    pub iae: f64,
+    /// Largest position error over the last [`SETTLE_WINDOW`] (m).
+    pub late_max: f64,
+    /// Samples breaking an enforced bound, and which (`name count`).
+    pub violations: usize,
+    pub broken: String,
+    pub failures: usize,
+    pub diverged: Option<String>,
+    pub complete: bool,
+}
+
+impl Verdict {
+    pub fn settled(&self) -> bool {
+        self.diverged.is_none()
+            && self.complete
+            && self.late_max < SETTLE_ERR
+            && self.violations == 0
+            && self.failures == 0
+    }
+}
+
+/// One run of `kind` (default tuning, nominal model) from `p`.
+pub fn run(
+    kind: ControllerKind,
+    p: &Perturbation,
+) -> Result<(Verdict, RunResult), ControllerError> {
+    run_tuned(kind, &Tuning::default_tuning(), p)
+}
+
+/// As [`run`] with the tuning given.
+pub fn run_tuned(
+    kind: ControllerKind,
+    tuning: &Tuning,
+    p: &Perturbation,
+) -> Result<(Verdict, RunResult), ControllerError> {
+    let tuning = *tuning;
+    let model = QuadParams::default();
+    let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default())?);
+    let mut ctrl = build_controller(kind, &tuning, &model, reference.clone())?;
+    let eta = p.deta_deg.map(|v| v * DEG);
+    let opts = RunOptions {
+        offset: p.dp,
+        vel: p.dv,
+        eta,
+        omega: p.dw_deg.map(|v| v * DEG),
+        duration: Some(RUN_LENGTH),
+        ..RunOptions::default()
+    };
+    let r = run_with_options(
+        Scenario::One,
+        ctrl.as_mut(),
+        &tuning,
+        &model,
+        &reference,
+        &opts,
+    )?;
+    let a = tuning.attitude.angle_max;
+    let star_before = [eta[0].clamp(-a, a), eta[1].clamp(-a, a)];
+    let v = study_metrics::violations_from(
+        &r.samples,
+        &bounds_of(&tuning),
+        model.hover_thrust(),
+        star_before,
+    );
+    let t_late = RUN_LENGTH - SETTLE_WINDOW;
+    let late_max = r
+        .samples
+        .iter()
+        .filter(|s| s.t >= t_late - 1e-9)
+        .map(|s| {
+            (0..3)
+                .map(|i| (s.pos[i] - s.pos_ref[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    let verdict = Verdict {
+        iae: r.metrics.iae,
+        late_max,
+        violations: v.samples,
+        broken: v
+            .per_bound
+            .iter()
+            .map(|(n, c)| format!("{n} {}", c.count))
+            .collect::<Vec<_>>()
+            .join(", "),
+        failures: r.metrics.solver_failures,
+        diverged: r.diverged.as_ref().map(|(t, w)| format!("{t:.2} s: {w}")),
+        complete: r.samples.len() == (RUN_LENGTH / tuning.dt).round() as usize,
+    };
+    Ok((verdict, r))
+}
+
+/// The acceptance grid's directions: the 26 of the cube's faces, edges and corners
+/// (`{-1, 0, 1}^3` without the origin), normalised.
+pub fn directions26() -> Vec<[f64; 3]> {
+    let mut out = Vec::with_capacity(26);
+    for i in -1..=1 {
+        for j in -1..=1 {
+            for k in -1..=1 {
+                if (i, j, k) == (0, 0, 0) {
+                    continue;
+                }
+                let v = [i as f64, j as f64, k as f64];
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                out.push(v.map(|c| c / n));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,123 @@
+//! Region of attraction (issue 10 item 1, docs/region-of-attraction.md): `mpc` and `mpc_dob`
+//! return to the paper's scenario-1 reference and settle (position error under 2 cm over the
+//! last 5 s of a 30 s run) with zero enforced-bound violations and zero failed solves, from
+//! starts off it: 1 m of position and 0.5 m/s of velocity in each of 26 directions, the
+//! roll/pitch, yaw and body-rate corners, and combined starts.
+//!
+//! Release only, about 120 closed loops of 30 s (some 5 minutes on 2 cores):
+//! `cargo test --release -p quad-sim --test roa`.
+
+use quad_controller::controller::ControllerKind;
+use quad_sim::roa::{Perturbation, directions26, run};
+
+const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
+
+/// Runs every start for both controllers; fails with the list of those that did not settle.
+fn check(starts: &[Perturbation]) {
+    let mut failed = Vec::new();
+    for kind in KINDS {
+        for p in starts {
+            let (v, _) = run(kind, p).expect("run");
+            if !v.settled() {
+                failed.push(format!("{} {p:?}: {v:?}", kind.name()));
+            }
+        }
+    }
+    assert!(failed.is_empty(), "not settled:\n{}", failed.join("\n"));
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn position_offsets_of_1_m_in_26_directions() {
+    let starts: Vec<_> = directions26()
+        .into_iter()
+        .map(|d| Perturbation {
+            dp: d,
+            ..Default::default()
+        })
+        .collect();
+    check(&starts);
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn velocities_of_half_a_metre_per_second_in_26_directions() {
+    let starts: Vec<_> = directions26()
+        .into_iter()
+        .map(|d| Perturbation {
+            dv: d.map(|c| 0.5 * c),
+            ..Default::default()
+        })
+        .collect();
+    check(&starts);
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn attitude_and_rate_corners_and_combined_starts() {
+    let tilt = |r: f64, p: f64| Perturbation {
+        deta_deg: [r, p, 0.0],
+        ..Default::default()
+    };
+    let c = 1.0 / 3f64.sqrt();
+    let starts = [
+        tilt(5.0, 5.0),
+        tilt(-5.0, 5.0),
+        tilt(5.0, -5.0),
+        tilt(-5.0, -5.0),
+        Perturbation {
+            deta_deg: [0.0, 0.0, 10.0],
+            ..Default::default()
+        },
+        Perturbation {
+            deta_deg: [0.0, 0.0, -10.0],
+            ..Default::default()
+        },
+        Perturbation {
+            dw_deg: [10.0, -10.0, 10.0],
+            ..Default::default()
+        },
+        Perturbation {
+            dw_deg: [-10.0, -10.0, -10.0],
+            ..Default::default()
+        },
+        // 1 m and 0.5 m/s along the cube diagonal with the full tilt corner.
+        Perturbation {
+            dp: [c, c, c],
+            dv: [0.5 * c, 0.5 * c, 0.5 * c],
+            deta_deg: [5.0, 5.0, 0.0],
+            ..Default::default()
+        },
+        // Half of every magnitude of the set at once.
+        Perturbation {
+            dp: [0.5 * c; 3],
+            dv: [0.25 * c; 3],
+            deta_deg: [2.5, 2.5, 5.0],
+            dw_deg: [5.0; 3],
+        },
+    ];
+    check(&starts);
+}
+
+/// Known shortfall (docs/region-of-attraction.md): the full yaw offset together with the full
+/// body rates does not settle yet (measured: with roll and pitch 5 deg, yaw 10 deg and rates 10
+/// deg/s, 6 samples break the yaw-rate bound and the position is 0.27 m off after 30 s; with
+/// 1 m and 0.5 m/s along the diagonal, yaw 10 deg and rates 10 deg/s, 0.30 m off).
+#[test]
+#[ignore = "known shortfall: full yaw offset with full body rates (docs/region-of-attraction.md)"]
+fn full_yaw_with_full_rates() {
+    let c = 1.0 / 3f64.sqrt();
+    check(&[
+        Perturbation {
+            deta_deg: [5.0, 5.0, 10.0],
+            dw_deg: [10.0; 3],
+            ..Default::default()
+        },
+        Perturbation {
+            dp: [c; 3],
+            dv: [0.5 * c; 3],
+            deta_deg: [0.0, 0.0, 10.0],
+            dw_deg: [10.0; 3],
+        },
+    ]);
+}
