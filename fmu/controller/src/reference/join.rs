@@ -348,6 +348,8 @@ impl JoinLimits {
     /// term `k < j`, `|dev_k| PEAK[k][j] L^(k-j)`) within an equal part of its order's budget.
     fn first_length(&self, dev: &[[f64; 3]; NB]) -> f64 {
         let mut len = MIN_LENGTH;
+        // `j` is a derivative order: it indexes the budgets and the columns of `PEAK[k]` alike.
+        #[allow(clippy::needless_range_loop)]
         for j in 2..ORDERS {
             let parts = j.min(NB) as f64;
             for (k, dk) in dev.iter().enumerate().take(j.min(NB)) {
@@ -698,8 +700,8 @@ mod tests {
                 );
             }
         }
-        for i in 0..3 {
-            assert!(dd[4][i].abs() < 1e-12, "snap deviation at t0");
+        for v in &dd[4] {
+            assert!(v.abs() < 1e-12, "snap deviation at t0");
         }
         // Continuity at the end (up to snap) and the base afterwards.
         let te = join.end();
