@@ -124,6 +124,13 @@ pub(crate) mod mask {
 
 const INSTANCE_MAGIC: u64 = 0x464d_4932_5253_494e;
 
+/// The mark of an instance of model `M`: one per model type, so that a component of another
+/// FMU built with this crate (loaded in the same process) is refused rather than read as an
+/// instance of the wrong layout. Never 0 (the mark of a freed instance).
+fn instance_mark<M: Model>() -> u64 {
+    (INSTANCE_MAGIC ^ crate::hash::fnv1a_64(std::any::type_name::<M>().as_bytes())) | 1
+}
+
 /// Relative tolerance on communication points: masters accumulate `t += h` in floating point
 /// (295 steps of 0.01 give 2.9500000000000013), so equality would refuse correct masters.
 pub(crate) fn time_tolerance(t: f64) -> f64 {
@@ -170,7 +177,7 @@ impl<M: Model> Instance<M> {
             visible,
         )?;
         Ok(Instance {
-            magic: INSTANCE_MAGIC,
+            magic: instance_mark::<M>(),
             logger,
             instance_name,
             resource_location,
@@ -201,7 +208,7 @@ impl<M: Model> Instance<M> {
         }
         // SAFETY: non-NULL and aligned; the caller guarantees the first 8 bytes are readable.
         let magic = unsafe { std::ptr::addr_of!((*p).magic).read() };
-        if magic != INSTANCE_MAGIC {
+        if magic != instance_mark::<M>() {
             return None;
         }
         // SAFETY: the mark says this is a live instance created by `fmi2Instantiate`.
@@ -740,12 +747,33 @@ impl<M: Model> Instance<M> {
             ));
         }
         self.trace(|| format!("fmi2SetFMUstate: back to t = {}", s.layer.time));
-        if let Err(e) = self.model.load_state(&s.model) {
-            return self.fail(&format!(
-                "fmi2SetFMUstate: the model could not load the state: {e}"
-            ));
-        }
         let l = s.layer;
+        let times = [l.start_time, l.time, l.last_successful_time];
+        if times.iter().any(|t| !t.is_finite())
+            || l.stop_time.is_some_and(|t| !t.is_finite())
+            || l.tolerance.is_some_and(|t| !(t.is_finite() && t > 0.0))
+        {
+            return self.refuse(
+                "fmi2SetFMUstate: the FMU state is refused: its times are not finite; the instance is unchanged",
+            );
+        }
+        // A forged payload may still decode: the restored values must pass the checks the
+        // setters make (declared min/max, enumeration items). On refusal the instance goes back
+        // to where it was when it can.
+        let backup = self.model.save_state().ok();
+        let loaded = match self.model.load_state(&s.model) {
+            Ok(()) => {
+                check_declared(&self.model).map_err(|e| format!("the FMU state is refused: {e}"))
+            }
+            Err(e) => Err(format!("the model could not load the state: {e}")),
+        };
+        if let Err(e) = loaded {
+            let msg = format!("fmi2SetFMUstate: {e}");
+            return match backup.map(|b| self.model.load_state(&b)) {
+                Some(Ok(())) => self.refuse(&format!("{msg}; the instance is unchanged")),
+                _ => self.fail(&msg),
+            };
+        }
         self.state = l.state;
         self.start_time = l.start_time;
         self.time = l.time;
@@ -755,6 +783,34 @@ impl<M: Model> Instance<M> {
         self.terminated = l.terminated;
         Status::Ok
     }
+}
+
+/// `Err` naming the first settable variable whose value the setter would refuse (outside its
+/// declared min/max, or not an item of its enumeration).
+fn check_declared<M: Model>(model: &M) -> Result<(), String> {
+    for v in M::declaration().variables() {
+        let checked = match &v.value {
+            Value::Real(r) if r.set.is_some() => check_bounds((r.get)(model), r.min, r.max)
+                .map_err(|e| format!("{} = {}: {e}", v.describe(), (r.get)(model))),
+            Value::Integer(i) if i.set.is_some() => check_bounds((i.get)(model), i.min, i.max)
+                .map_err(|e| format!("{} = {}: {e}", v.describe(), (i.get)(model))),
+            Value::Enumeration(e) if e.set.is_some() => {
+                let x = (e.get)(model);
+                check_bounds(x, e.min, e.max)
+                    .and_then(|()| {
+                        if e.values.contains(&x) {
+                            Ok(())
+                        } else {
+                            Err(format!("not a value of enumeration '{}'", e.declared_type))
+                        }
+                    })
+                    .map_err(|err| format!("{} = {x}: {err}", v.describe()))
+            }
+            _ => Ok(()),
+        };
+        checked?;
+    }
+    Ok(())
 }
 
 fn new_model<M: Model>(
@@ -787,15 +843,19 @@ fn check_bounds<T: PartialOrd + std::fmt::Display + Copy>(
     max: Option<T>,
 ) -> Result<(), String> {
     // Written so that NaN fails whenever a bound exists.
+    let range = || match (min, max) {
+        (Some(lo), Some(hi)) => format!(" (declared range [{lo}, {hi}])"),
+        _ => String::new(),
+    };
     if let Some(lo) = min
         && !(x >= lo)
     {
-        return Err(format!("below min {lo}"));
+        return Err(format!("below min {lo}{}", range()));
     }
     if let Some(hi) = max
         && !(x <= hi)
     {
-        return Err(format!("above max {hi}"));
+        return Err(format!("above max {hi}{}", range()));
     }
     Ok(())
 }
