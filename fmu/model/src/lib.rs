@@ -23,4 +23,4 @@ pub use bounds::Bounds;
 pub use fields::{Field, Fields};
 pub use mixer::Wrench;
 pub use params::{ParamError, QuadParams};
-pub use state::{NonFinite, State};
+pub use state::{Implausible, NonFinite, State};

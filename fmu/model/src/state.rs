@@ -21,7 +21,52 @@ pub struct NonFinite {
     pub value: f64,
 }
 
+/// Plausibility limits of a quadcopter state (docs/fmu-interface.md, "Limits"): beyond them the
+/// numbers no longer describe a flight (the plant reports divergence, the controller refuses
+/// the measurement), and below them every product of the models stays far from overflow.
+pub mod limits {
+    /// Largest |x|, |y|, |z| (m).
+    pub const POSITION: f64 = 1e6;
+    /// Largest |vx|, |vy|, |vz| (m/s).
+    pub const VELOCITY: f64 = 1e3;
+    /// Largest |phi|, |theta|, |psi| (rad; psi may wind up).
+    pub const ANGLE: f64 = 1e6;
+    /// Largest |p|, |q|, |r| (rad/s).
+    pub const RATE: f64 = 1e3;
+    /// The limit of component `i` in `to_array` order.
+    pub const BY_COMPONENT: [f64; 4] = [POSITION, VELOCITY, ANGLE, RATE];
+}
+
+/// A state component outside the plausibility limits (or not finite).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{what} = {value} is implausible: |{name}| must be finite and <= {limit}")]
+pub struct Implausible {
+    pub what: String,
+    pub name: &'static str,
+    pub value: f64,
+    pub limit: f64,
+}
+
 impl State {
+    /// Error naming the first component that is not finite or beyond [`limits`], `what`
+    /// saying whose state it is.
+    pub fn check_plausible(&self, what: &str) -> Result<(), Implausible> {
+        let a = self.to_array();
+        for (i, v) in a.iter().enumerate() {
+            let limit = limits::BY_COMPONENT[i / 3];
+            // NaN fails.
+            if v.is_nan() || v.abs() > limit {
+                return Err(Implausible {
+                    what: format!("{what} {}", Self::NAMES[i]),
+                    name: Self::NAMES[i],
+                    value: *v,
+                    limit,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The names of the 12 components in `to_array` order, as the FMUs call them.
     pub const NAMES: [&'static str; 12] = [
         "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",

@@ -22,6 +22,12 @@ use std::sync::OnceLock;
 /// Version of the model's own part of the FMU state.
 const STATE_VERSION: u32 = 2;
 
+/// Declared range of `internal_step` (s), docs/fmu-interface.md "Limits".
+const INTERNAL_STEP_RANGE: (f64, f64) = (1e-6, quad_plant::plant::DEFAULT_MAX_STEP);
+/// Most RK4 substeps one `fmi2DoStep` may take (`ceil(h / internal_step)`); a longer step
+/// answers fmi2Discard with a log line.
+const MAX_SUBSTEPS_PER_STEP: f64 = 1e6;
+
 /// The real parameters of the wind profiles (the kind and the seed are apart).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct WindSettings {
@@ -81,6 +87,25 @@ struct Snapshot {
     settings: Settings,
     plant: Option<Vec<f64>>,
     applied: Applied,
+}
+
+impl Settings {
+    /// The checks the setters make (the declared ranges), for values that did not come through
+    /// a setter (a restored FMU state) and again at fmi2ExitInitializationMode.
+    fn check_ranges(&self) -> Result<(), ModelError> {
+        let (lo, hi) = INTERNAL_STEP_RANGE;
+        let h = self.internal_step;
+        if !(h >= lo && h <= hi) {
+            return Err(ModelError::invalid(
+                "internal_step",
+                h,
+                format!("must be in [{lo}, {hi}] s (the declared min and max)"),
+            ));
+        }
+        self.initial
+            .check_plausible("initial state")
+            .map_err(|e| ModelError::invalid(format!("{}0", e.name), e.value, e.to_string()))
+    }
 }
 
 impl Quadcopter {
@@ -197,6 +222,7 @@ impl Model for Quadcopter {
     }
 
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
+        self.s.check_ranges()?;
         let wind = self.wind_model()?;
         let plant = Plant::new(self.s.params, self.s.initial, wind, self.s.internal_step)
             .map_err(plant_error)?;
@@ -214,14 +240,37 @@ impl Model for Quadcopter {
             .plant
             .as_mut()
             .ok_or_else(|| StepError::Error("the plant is not initialized".into()))?;
+        let substeps = (h / self.s.internal_step - 1e-9).ceil();
+        if substeps > MAX_SUBSTEPS_PER_STEP {
+            return Err(StepError::Discard(format!(
+                "communication step h = {h} s would need {substeps:e} RK4 substeps of internal_step = {} s, \
+                 more than the {MAX_SUBSTEPS_PER_STEP:e} one fmi2DoStep may take (docs/fmu-interface.md, Limits)",
+                self.s.internal_step
+            )));
+        }
+        let before = plant.clone();
         // A state that left the numbers is the flight diverging, not the FMU failing: the step
         // cannot be completed, the instance is sound (fmi2Discard, docs/fmi.md §8).
-        self.applied = plant
+        let applied = plant
             .step(&self.s.input, self.s.wind_input, h)
             .map_err(|e| match e {
                 quad_plant::PlantError::Diverged { .. } => StepError::Discard(e.to_string()),
                 e => StepError::Error(e.to_string()),
             })?;
+        // Beyond the plausibility limits the flight has diverged as surely as at infinity
+        // (and the controller would refuse the measurement): the step is not taken.
+        let bad_output = Applied::FIELDS.iter().find_map(|f| {
+            f.elements().find_map(|e| {
+                let x = (f.get)(&applied, e.index);
+                (!x.is_finite()).then(|| format!("output {} = {x} is not finite", e.name))
+            })
+        });
+        let implausible = plant.state().check_plausible("plant state").err();
+        if let Some(why) = implausible.map(|e| e.to_string()).or(bad_output) {
+            *plant = before;
+            return Err(StepError::Discard(format!("the plant diverged: {why}")));
+        }
+        self.applied = applied;
         Ok(())
     }
 
@@ -245,6 +294,10 @@ impl Model for Quadcopter {
                 snap.version
             )));
         }
+        // What the setters and fmi2ExitInitializationMode refuse is refused here too.
+        snap.settings
+            .check_ranges()
+            .map_err(|e| ModelError::State(format!("corrupt plant state: {e}")))?;
         let mut restored = Quadcopter {
             s: snap.settings,
             plant: None,
@@ -262,6 +315,10 @@ impl Model for Quadcopter {
             plant
                 .load_state(&saved)
                 .map_err(|e| ModelError::State(e.to_string()))?;
+            plant
+                .state()
+                .check_plausible("restored plant state")
+                .map_err(|e| ModelError::State(format!("corrupt plant state: {e}")))?;
             restored.plant = Some(plant);
         }
         *self = restored;
@@ -374,8 +431,10 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
     )
     .parameter()
     .start(defaults.internal_step)
+    .min(INTERNAL_STEP_RANGE.0)
+    .max(INTERNAL_STEP_RANGE.1)
     .unit("s")
-    .description("RK4 step inside a communication step (<= 1 ms)");
+    .description("Largest RK4 step inside a communication step (1 us .. 1 ms)");
     b.build()
 }
 
