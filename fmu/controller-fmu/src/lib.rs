@@ -14,7 +14,6 @@ use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
 };
 use quad_controller::build::{build_controller_with_delay, reference_for};
-use quad_controller::delay::MAX_INPUT_DELAY;
 use quad_controller::{
     Controller, ControllerKind, Diagnostics, RefSample, Reference, Tuning, TuningKind,
 };
@@ -33,7 +32,9 @@ const TICK_RTOL: f64 = 1e-9;
 mod settings;
 
 use settings::{
-    MAX_WAYPOINTS, Settings, TUNING_COUNTS, WAYPOINT_COLUMNS, default_settings, tunable_count,
+    INPUT_DELAY_RANGE, MAX_TICKS_PER_STEP, MAX_WAYPOINT_COORD, MAX_WAYPOINT_TIME,
+    N_WAYPOINTS_RANGE, SPLINE_DEGREE_RANGE, Settings, TUNING_COUNTS, WAYPOINT_COLUMNS,
+    default_settings, tunable_range,
 };
 
 /// The outputs of the last tick.
@@ -68,8 +69,40 @@ struct Snapshot {
     out: Outputs,
 }
 
+/// The first element of `v` that is not finite: its name (with `suffix`) and value.
+fn first_non_finite<T: Fields>(v: &T, suffix: &str) -> Option<(String, f64)> {
+    T::FIELDS.iter().find_map(|f| {
+        f.elements().find_map(|e| {
+            let x = (f.get)(v, e.index);
+            (!x.is_finite()).then(|| (format!("{}{suffix}", e.name), x))
+        })
+    })
+}
+
+impl Outputs {
+    /// `Err` naming the first output that is not finite: no step answers fmi2OK with one.
+    fn check_finite(&self) -> Result<(), String> {
+        let w = self
+            .w_cmd
+            .iter()
+            .enumerate()
+            .find(|(_, w)| !w.is_finite())
+            .map(|(i, w)| (format!("w{}_cmd", i + 1), *w));
+        let bad = first_non_finite(&self.cmd, "")
+            .or(w)
+            .or_else(|| first_non_finite(&self.reference, "_ref"))
+            .or_else(|| first_non_finite(&self.diag, ""));
+        match bad {
+            None => Ok(()),
+            Some((name, v)) => Err(format!("output {name} = {v} is not finite")),
+        }
+    }
+}
+
 impl QuadControllerFmu {
     fn build(settings: &Settings) -> Result<Built, ModelError> {
+        // Nothing is sized from a value before it is known to be in its declared range.
+        settings.check_ranges()?;
         let tuning = settings.effective_tuning();
         tuning
             .validate()
@@ -173,22 +206,35 @@ impl Model for QuadControllerFmu {
             .ok_or_else(|| StepError::Error("the controller is not initialized".into()))?;
         let ts = b.tuning.dt;
         let ticks = (h / ts).round();
+        if ticks > MAX_TICKS_PER_STEP {
+            return Err(StepError::Discard(format!(
+                "communication step h = {h} s would need {ticks:e} ticks of sample_period = {ts} s, \
+                 more than the {MAX_TICKS_PER_STEP} one fmi2DoStep may run (docs/fmu-interface.md, Limits)"
+            )));
+        }
         if ticks < 1.0 || (ticks * ts - h).abs() > TICK_RTOL * h {
             return Err(StepError::Error(format!(
                 "communication step h = {h} s is not an integer multiple of sample_period = {ts} s"
             )));
         }
         let y = self.s.input;
+        // Beyond the plausibility limits the models' products overflow (docs/fmu-interface.md,
+        // Limits): refused, never a non-finite command with fmi2OK.
+        y.check_plausible("the measured state (input)")
+            .map_err(|e| StepError::Error(e.to_string()))?;
+        let mut out = self.out;
         for i in 0..ticks as usize {
             let tk = t + i as f64 * ts;
             let (cmd, diag) = b.ctrl.step(tk, &y);
-            self.out = Outputs {
+            out = Outputs {
                 cmd,
                 w_cmd: rotor_speeds(&b.settings.model, &cmd),
                 reference: b.reference.sample(tk),
                 diag,
             };
         }
+        out.check_finite().map_err(StepError::Error)?;
+        self.out = out;
         Ok(())
     }
 
@@ -215,11 +261,14 @@ impl Model for QuadControllerFmu {
                 snap.version
             )));
         }
-        if snap.settings.overrides.len() != tunable_count() {
-            return Err(ModelError::State(
-                "corrupt controller state: wrong number of tunables".into(),
-            ));
-        }
+        // The values the setters would have refused are refused here too; the built
+        // settings go through the checks of fmi2ExitInitializationMode (`build`).
+        snap.settings
+            .check_ranges()
+            .map_err(|e| ModelError::State(format!("corrupt controller state: {e}")))?;
+        snap.out
+            .check_finite()
+            .map_err(|e| ModelError::State(format!("corrupt controller state: {e}")))?;
         let built = match snap.built {
             None => None,
             Some((settings, dynamic)) => {
@@ -343,13 +392,14 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     .parameter()
     .description("Defaults of every bound and weight below");
     let default_tuning = Tuning::default_tuning();
-    for (k, (name, desc, get, _)) in TUNING_COUNTS.into_iter().enumerate() {
+    for (k, (name, desc, get, _, (lo, hi))) in TUNING_COUNTS.into_iter().enumerate() {
         b.integer(name, move |m: &M| {
             m.s.counts[k].unwrap_or_else(|| get(&m.s.effective_tuning()) as i32)
         })
         .parameter()
         .start(get(&default_tuning) as i32)
-        .min(1)
+        .min(lo)
+        .max(hi)
         .description(desc)
         .setter(move |m: &mut M, v| {
             m.s.counts[k] = Some(v);
@@ -361,18 +411,22 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         for e in f.elements() {
             let (i, k) = (e.index, slot);
             slot += 1;
-            b.real_field(
-                &e.name,
-                |m: &M| &m.s,
-                |m| &mut m.s,
-                move |s| (f.get)(&s.effective_tuning(), i),
-                move |s, v| s.overrides[k] = Some(v),
-            )
-            .parameter()
-            .start((f.get)(&default_tuning, i))
-            .with_unit(f.unit)
-            .with_display_unit(f.display_unit)
-            .description(sentence(&e.description));
+            let v = b
+                .real_field(
+                    &e.name,
+                    |m: &M| &m.s,
+                    |m| &mut m.s,
+                    move |s| (f.get)(&s.effective_tuning(), i),
+                    move |s, v| s.overrides[k] = Some(v),
+                )
+                .parameter()
+                .start((f.get)(&default_tuning, i))
+                .with_unit(f.unit)
+                .with_display_unit(f.display_unit)
+                .description(sentence(&e.description));
+            if let Some((lo, hi)) = tunable_range(&e.name) {
+                v.min(lo).max(hi);
+            }
         }
     }
 
@@ -396,15 +450,20 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     b.integer("n_waypoints", |m: &M| m.s.n_waypoints)
         .parameter()
         .start(defaults.n_waypoints)
-        .min(2)
-        .max(MAX_WAYPOINTS as i32)
+        .min(N_WAYPOINTS_RANGE.0)
+        .max(N_WAYPOINTS_RANGE.1)
         .description("Number of waypoints used (wp1 .. wpN)")
         .setter(|m: &mut M, v| {
             m.s.n_waypoints = v;
             Ok(())
         });
-    for i in 0..MAX_WAYPOINTS {
+    for i in 0..settings::MAX_WAYPOINTS {
         for (j, (column, unit, what)) in WAYPOINT_COLUMNS.into_iter().enumerate() {
+            let limit = if j == 3 {
+                MAX_WAYPOINT_TIME
+            } else {
+                MAX_WAYPOINT_COORD
+            };
             b.real_field(
                 &format!("wp{}_{column}", i + 1),
                 |m: &M| &m.s.waypoints,
@@ -414,6 +473,8 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
             )
             .parameter()
             .start(defaults.waypoints[i][j])
+            .min(-limit)
+            .max(limit)
             .unit(unit)
             .description(format!("Waypoint {}, {what}", i + 1));
         }
@@ -421,8 +482,8 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     b.integer("input_delay", |m: &M| m.s.input_delay)
         .parameter()
         .start(defaults.input_delay)
-        .min(0)
-        .max(MAX_INPUT_DELAY as i32)
+        .min(INPUT_DELAY_RANGE.0)
+        .max(INPUT_DELAY_RANGE.1)
         .description("Samples between computing a command and the plant applying it, compensated by predicting the state through the controller's model: 0 for a Gauss-Seidel master that steps the controller first, 1 for a Jacobi master")
         .setter(|m: &mut M, v| {
             m.s.input_delay = v;
@@ -431,7 +492,8 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     b.integer("spline_degree", |m: &M| m.s.spline_degree)
         .parameter()
         .start(defaults.spline_degree)
-        .min(5)
+        .min(SPLINE_DEGREE_RANGE.0)
+        .max(SPLINE_DEGREE_RANGE.1)
         .description("Degree of the reference B-spline (>= 5: the reference is at rest up to snap)")
         .setter(|m: &mut M, v| {
             m.s.spline_degree = v;

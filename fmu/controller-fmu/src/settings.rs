@@ -2,6 +2,8 @@
 //! (`Settings`), their defaults, and the tuning, reference and controller they select.
 
 use fmi2_export::ModelError;
+use quad_controller::delay::MAX_INPUT_DELAY;
+use quad_controller::reference::{MAX_CTRL, MAX_DEGREE};
 use quad_controller::{ControllerKind, ReferenceConfig, Tuning, TuningKind};
 use quad_model::{Fields, QuadParams, State};
 use serde::{Deserialize, Serialize};
@@ -16,12 +18,37 @@ pub(crate) const WAYPOINT_COLUMNS: [(&str, &str, &str); 4] = [
     ("t", "s", "time"),
 ];
 
-/// The integer parameters of the tuning: name, description, where they live in `Tuning`.
+// ---- Limits (docs/fmu-interface.md, "Limits") ----------------------------------------------
+// Every integer that sizes an allocation is declared with a `min`/`max` in the
+// modelDescription, refused outside it by the setter and by `fmi2SetFMUstate`, and checked
+// again at `fmi2ExitInitializationMode` before anything is allocated from it.
+
+/// Largest MPC horizon (`att_Np`, `tq_Np`): the condensed problems grow with its square.
+pub(crate) const MAX_HORIZON: i32 = 100;
+/// Declared range of `spline_degree` (rest up to snap at both ends needs degree >= 5).
+pub(crate) const SPLINE_DEGREE_RANGE: (i32, i32) = (5, MAX_DEGREE as i32);
+/// Declared range of `n_waypoints`.
+pub(crate) const N_WAYPOINTS_RANGE: (i32, i32) = (2, MAX_WAYPOINTS as i32);
+/// Declared range of `input_delay`.
+pub(crate) const INPUT_DELAY_RANGE: (i32, i32) = (0, MAX_INPUT_DELAY as i32);
+/// Declared range of `sample_period` (s).
+pub(crate) const SAMPLE_PERIOD_RANGE: (f64, f64) = (1e-3, 1.0);
+/// Most controller ticks one `fmi2DoStep` may run (`h / sample_period`); a longer step answers
+/// fmi2Discard with a log line.
+pub(crate) const MAX_TICKS_PER_STEP: f64 = 1000.0;
+/// Largest |wpN_t| (s): the reference design's work grows with the span of the times.
+pub(crate) const MAX_WAYPOINT_TIME: f64 = 1e4;
+/// Largest |wpN_x|, |wpN_y|, |wpN_z| (m).
+pub(crate) const MAX_WAYPOINT_COORD: f64 = 1e6;
+
+/// The integer parameters of the tuning: name, description, where they live in `Tuning`, the
+/// declared range.
 pub(crate) type TuningCount = (
     &'static str,
     &'static str,
     fn(&Tuning) -> usize,
     fn(&mut Tuning, usize),
+    (i32, i32),
 );
 pub(crate) const TUNING_COUNTS: [TuningCount; 3] = [
     (
@@ -29,20 +56,48 @@ pub(crate) const TUNING_COUNTS: [TuningCount; 3] = [
         "Attitude layer horizon (Table 2)",
         |t| t.attitude.np,
         |t, n| t.attitude.np = n,
+        (1, MAX_HORIZON),
     ),
     (
         "tq_Np",
         "Torque layer horizon (Table 2)",
         |t| t.torque.np,
         |t, n| t.torque.np = n,
+        (1, MAX_HORIZON),
     ),
     (
         "n_ctrl",
         "B-spline control points per axis of the reference",
         |t| t.n_ctrl,
         |t, n| t.n_ctrl = n,
+        (1, MAX_CTRL as i32),
     ),
 ];
+
+/// The declared range of a Real tunable of `Tuning::FIELDS`, by name, if it has one.
+pub(crate) fn tunable_range(name: &str) -> Option<(f64, f64)> {
+    match name {
+        "sample_period" => Some(SAMPLE_PERIOD_RANGE),
+        _ => None,
+    }
+}
+
+/// `Err` naming the parameter and the range unless `lo <= v <= hi` (NaN fails).
+fn in_range<T: PartialOrd + std::fmt::Display + Copy>(
+    name: &str,
+    v: T,
+    (lo, hi): (T, T),
+) -> Result<(), ModelError> {
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(ModelError::invalid(
+            name,
+            v,
+            format!("must be in [{lo}, {hi}] (the declared min and max)"),
+        ))
+    }
+}
 
 /// Everything the user sets: parameters and inputs. Plain data, so a snapshot is simple and a
 /// restore can tell whether the built controller still matches.
@@ -85,12 +140,49 @@ impl Settings {
                 (f.set)(&mut t, i, *v);
             }
         }
-        for ((_, _, _, set), n) in TUNING_COUNTS.iter().zip(self.counts) {
+        for ((_, _, _, set, _), n) in TUNING_COUNTS.iter().zip(self.counts) {
             if let Some(n) = n {
                 set(&mut t, n.max(0) as usize);
             }
         }
         t
+    }
+
+    /// The checks every setter makes (the declared ranges), for values that did not come
+    /// through a setter: a restored FMU state, and `fmi2ExitInitializationMode` before anything
+    /// is sized from them.
+    pub(crate) fn check_ranges(&self) -> Result<(), ModelError> {
+        if self.overrides.len() != tunable_count() {
+            return Err(ModelError::State("wrong number of tunables".into()));
+        }
+        for ((name, _, _, _, range), n) in TUNING_COUNTS.iter().zip(self.counts) {
+            if let Some(n) = n {
+                in_range(name, n, *range)?;
+            }
+        }
+        let slots = Tuning::FIELDS
+            .iter()
+            .flat_map(|f| f.elements())
+            .zip(&self.overrides);
+        for (e, v) in slots {
+            if let (Some(range), Some(v)) = (tunable_range(&e.name), v) {
+                in_range(&e.name, *v, range)?;
+            }
+        }
+        in_range("n_waypoints", self.n_waypoints, N_WAYPOINTS_RANGE)?;
+        in_range("spline_degree", self.spline_degree, SPLINE_DEGREE_RANGE)?;
+        in_range("input_delay", self.input_delay, INPUT_DELAY_RANGE)?;
+        for (i, w) in self.waypoints.iter().enumerate() {
+            for (j, (column, _, _)) in WAYPOINT_COLUMNS.iter().enumerate() {
+                let limit = if j == 3 {
+                    MAX_WAYPOINT_TIME
+                } else {
+                    MAX_WAYPOINT_COORD
+                };
+                in_range(&format!("wp{}_{column}", i + 1), w[j], (-limit, limit))?;
+            }
+        }
+        Ok(())
     }
 
     pub(crate) fn reference_config(&self) -> Result<ReferenceConfig, ModelError> {
