@@ -478,14 +478,73 @@ fn opt_enum<T>(
 // ---------------------------------------------------------------------------------------------
 // Conversion.
 
+/// Deepest element nesting accepted (an FMI 2.0 modelDescription needs about 5 levels). Deeper
+/// documents are refused before the parser sees them: its time grows with the square of the
+/// depth (docs/fmi.md, "Importer limits").
+pub const MAX_DEPTH: usize = 64;
+
 pub(crate) fn from_xml(xml: &str) -> Result<ModelDescription, Error> {
     check_root_element(xml)?;
+    check_depth(xml)?;
     let raw: RawRoot = serde_xml_rs::SerdeXml::new()
         // Vendors may interleave unknown elements; keep collecting repeated children anyway.
         .overlapping_sequences(true)
         .from_str(xml)
         .map_err(|e| Error::Xml(e.to_string()))?;
     convert_root(raw)
+}
+
+/// One linear pass over the markup: `Err` once elements nest deeper than [`MAX_DEPTH`].
+/// Comments, CDATA sections, processing instructions and declarations are skipped; quoted
+/// attribute values may hold `>`.
+fn check_depth(xml: &str) -> Result<(), Error> {
+    let b = xml.as_bytes();
+    let skip_to = |from: usize, end: &str| {
+        xml[from..]
+            .find(end)
+            .map_or(b.len(), |k| from + k + end.len())
+    };
+    let mut depth = 0usize;
+    let mut i = 0;
+    while let Some(k) = xml[i..].find('<') {
+        i += k;
+        let rest = &xml[i..];
+        if rest.starts_with("<!--") {
+            i = skip_to(i + 4, "-->");
+        } else if rest.starts_with("<![CDATA[") {
+            i = skip_to(i + 9, "]]>");
+        } else if rest.starts_with("<?") {
+            i = skip_to(i + 2, "?>");
+        } else if rest.starts_with("<!") {
+            i = skip_to(i + 2, ">");
+        } else if rest.starts_with("</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(i + 2, ">");
+        } else {
+            // A start tag: to its '>' outside quotes; `/>` closes it at once.
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            if j >= b.len() || b[j - 1] != b'/' {
+                depth += 1;
+                if depth > MAX_DEPTH {
+                    return Err(Error::Xml(format!(
+                        "elements nest deeper than {MAX_DEPTH} levels"
+                    )));
+                }
+            }
+            i = (j + 1).min(b.len());
+        }
+    }
+    Ok(())
 }
 
 /// serde-xml-rs does not check the root element's name; a wrong document should not parse as an
@@ -953,4 +1012,38 @@ fn convert_unknowns(list: &str, raw: Option<RawUnknowns>) -> Result<Vec<Unknown>
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod depth_tests {
+    use super::*;
+
+    fn deep(n: usize) -> String {
+        format!(
+            "<fmiModelDescription>{}{}</fmiModelDescription>",
+            "<a x='>'>".repeat(n),
+            "</a>".repeat(n)
+        )
+    }
+
+    #[test]
+    fn nesting_beyond_the_limit_is_refused_quickly() {
+        assert!(check_depth(&deep(MAX_DEPTH - 1)).is_ok());
+        assert!(check_depth(&deep(MAX_DEPTH)).is_err());
+        let t0 = std::time::Instant::now();
+        let e = check_depth(&deep(100_000)).unwrap_err();
+        assert!(e.to_string().contains("64 levels"), "{e}");
+        let e = from_xml(&deep(100_000)).unwrap_err();
+        assert!(e.to_string().contains("64 levels"), "{e}");
+        assert!(t0.elapsed() < std::time::Duration::from_secs(1));
+    }
+
+    #[test]
+    fn self_closing_tags_comments_and_declarations_do_not_nest() {
+        let flat = format!(
+            "<?xml version='1.0'?><!-- <a><a> --><!DOCTYPE x><r a=\"/>\">{}<![CDATA[<b><b>]]></r>",
+            "<v/><w a='1' />".repeat(1000)
+        );
+        assert!(check_depth(&flat).is_ok());
+    }
 }
