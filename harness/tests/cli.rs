@@ -744,3 +744,76 @@ fn simulate_csv_equals_fmpy() {
         );
     }
 }
+
+#[test]
+fn step_counts_beyond_the_limit_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fmu = support::block_fmu(d, "block");
+    let t0 = std::time::Instant::now();
+    for (stop, step) in [
+        ("1e12", "0.1"),
+        ("1e300", "0.1"),
+        ("1", "1e-300"),
+        ("1e7", "1"),
+    ] {
+        let out = harness(&[
+            "simulate",
+            path(&fmu),
+            "--stop-time",
+            stop,
+            "--step-size",
+            step,
+        ]);
+        assert_error(
+            &out,
+            &["communication steps", "more than the limit of 1000000"],
+        );
+
+        let toml = format!(
+            "stop = {stop}\nstep = {step}\n[[fmu]]\nname = \"gain\"\npath = \"block.fmu\"\n"
+        );
+        let sys = d.join("big.toml");
+        std::fs::write(&sys, toml).unwrap();
+        let out = harness(&["run", path(&sys)]);
+        assert_error(
+            &out,
+            &["communication steps", "more than the limit of 1000000"],
+        );
+    }
+    assert!(t0.elapsed() < std::time::Duration::from_secs(20));
+    // At the limit's side: a long stop time with fmpy's automatic interval stays bounded.
+    let out = harness(&["simulate", path(&fmu), "--stop-time", "1e300"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn info_cuts_long_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let long = "n".repeat(70_000);
+    let text = "s".repeat(100_000);
+    let xml = support::block_xml("Block")
+        .replace(r#"name="k""#, &format!(r#"name="{long}""#))
+        .replace(
+            r#"<String start="block"/>"#,
+            &format!(r#"<String start="{text}"/>"#),
+        )
+        .replace(
+            r#"name="u" valueReference="0""#,
+            &format!(r#"name="u" description="{text}" valueReference="0""#),
+        );
+    let fmu = support::fmu_from(d, "long", &xml, Some("binaries/linux64/Block.so"), &[]);
+    let out = harness(&["info", path(&fmu)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let s = String::from_utf8(out.stdout).unwrap();
+    let longest = s.lines().map(|l| l.chars().count()).max().unwrap();
+    assert!(longest < 2000, "a line of {longest} characters");
+    assert!(s.contains(&format!("{}...", "n".repeat(61))), "{s}");
+}

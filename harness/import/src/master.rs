@@ -41,6 +41,9 @@ use crate::fmu::{Fmu, FmuError, Instance, StepOutcome, Value};
 use crate::system::{Algorithm, Connection, Literal, System, SystemError, VarRef};
 use crate::table::{ColumnKind, Table};
 
+/// The most rows reserved ahead of a run.
+const RESERVE_ROWS: usize = 4096;
+
 #[derive(Debug, thiserror::Error)]
 pub enum MasterError {
     #[error(transparent)]
@@ -736,7 +739,9 @@ impl Master {
     pub fn run(&self, opts: &RunOptions) -> Result<RunOutput, RunFailure> {
         let n = self.system.steps();
         let mut table = Table::with_kinds(self.names.clone(), self.kinds.clone());
-        table.rows.reserve(n);
+        // Never a reservation sized from the user's numbers alone (the system was validated,
+        // but a row is wide): the table grows as the rows come.
+        table.rows.reserve(n.min(RESERVE_ROWS));
         let fail = |error: MasterError, table: Table| RunFailure {
             error: Box::new(error),
             table,

@@ -39,7 +39,7 @@ use model_description::{Causality, ModelDescription, ScalarVariable, VarType, Va
 use crate::fmu::{Fmu, FmuError, Instance, StepOutcome, Value};
 use crate::input::{BoundInput, InputError, InputTable, isclose};
 use crate::master::{MasterError, Phase, Progress, set_values, settable_phase, typed_value};
-use crate::system::Literal;
+use crate::system::{Literal, MAX_STEPS};
 use crate::table::{ColumnKind, Table};
 
 #[derive(Clone, Debug, Default)]
@@ -322,6 +322,12 @@ fn intervals(
         (None, None, None) => positive("output interval", auto_interval(stop - start))?,
     };
     let step = step.unwrap_or(output);
+    let n = (stop - start) / step;
+    if n.is_nan() || n > MAX_STEPS as f64 {
+        return Err(bad(format!(
+            "{n:e} communication steps from {start} s to {stop} s by {step} s: more than the limit of {MAX_STEPS} (docs/fmi.md, \"Importer limits\")"
+        )));
+    }
     let k = (output / step).round();
     if !(k >= 1.0 && isclose(k * step, output)) {
         return Err(bad(format!(
@@ -509,6 +515,21 @@ fn opt<T: std::fmt::Display>(v: &Option<T>) -> String {
 }
 
 /// The `harness info` text: model, capabilities, default experiment and every variable.
+/// Longest cell of a padded column of `harness info`'s variable table (characters).
+pub const INFO_CELL: usize = 64;
+/// Longest description cell of `harness info` (characters).
+pub const INFO_TEXT: usize = 1024;
+
+/// `c` cut to at most `max` characters, the cut marked with `...`.
+fn truncate_cell(c: &str, max: usize) -> String {
+    if c.chars().count() <= max {
+        return c.to_string();
+    }
+    let mut t: String = c.chars().take(max.saturating_sub(3)).collect();
+    t.push_str("...");
+    t
+}
+
 pub fn info_text(fmu: &Fmu) -> String {
     let md = fmu.model_description();
     let mut s = String::new();
@@ -615,6 +636,16 @@ pub fn info_text(fmu: &Fmu) -> String {
                 md.unit_of(v).unwrap_or("").to_string(),
                 v.description.clone().unwrap_or_default(),
             ]
+        })
+        .map(|mut r: [String; 7]| {
+            // A hostile modelDescription may have cells of any length: the padded columns are
+            // cut at INFO_CELL characters, the last one at INFO_TEXT (docs/fmi.md, "Importer
+            // limits"); width arguments of `format!` stay far below their u16 limit.
+            for (i, c) in r.iter_mut().enumerate() {
+                let max = if i == 6 { INFO_TEXT } else { INFO_CELL };
+                *c = truncate_cell(c, max);
+            }
+            r
         })
         .collect();
     let head = [

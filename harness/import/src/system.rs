@@ -29,6 +29,10 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
+/// The most communication steps a run may have (`(stop - start) / step`): every row is kept in
+/// memory, so a run is refused beyond it (docs/fmi.md, "Importer limits").
+pub const MAX_STEPS: usize = 1_000_000;
+
 use serde::Deserialize;
 
 /// The master algorithm of a fixed-step co-simulation.
@@ -426,10 +430,17 @@ impl System {
                 self.stop, self.start
             ));
         }
+        let n = (self.stop - self.start) / self.step;
+        if n.is_nan() || n > MAX_STEPS as f64 {
+            return bad(format!(
+                "{n:e} communication steps from {} s to {} s by {} s: more than the limit of {MAX_STEPS} (docs/fmi.md, \"Importer limits\")",
+                self.start, self.stop, self.step
+            ));
+        }
         Ok(())
     }
 
-    /// The number of communication steps `N`: the grid is `t_k = start + k step`, `k = 0..N`,
+    /// The number of communication steps `N` (at most [`MAX_STEPS`] in a validated system): the grid is `t_k = start + k step`, `k = 0..N`,
     /// with `t_N <= stop` (to a relative 1e-9, so 10 / 0.01 gives 1000 steps).
     pub fn steps(&self) -> usize {
         let r = (self.stop - self.start) / self.step;
