@@ -39,12 +39,23 @@ pub mod limits {
 
 /// A state component outside the plausibility limits (or not finite).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{what} = {value} is implausible: |{name}| must be finite and <= {limit}")]
+#[error("{what} = {} is implausible: |{name}| must be finite and <= {limit}", short(*.value))]
 pub struct Implausible {
     pub what: String,
     pub name: &'static str,
     pub value: f64,
     pub limit: f64,
+}
+
+/// `v` as `Display` writes it, in exponent notation when that is much shorter (`1e300`).
+fn short(v: f64) -> String {
+    let plain = v.to_string();
+    let exp = format!("{v:e}");
+    if plain.len() > exp.len() + 4 {
+        exp
+    } else {
+        plain
+    }
 }
 
 impl State {
