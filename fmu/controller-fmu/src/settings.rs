@@ -78,6 +78,11 @@ pub(crate) const TUNING_COUNTS: [TuningCount; 3] = [
 pub(crate) fn tunable_range(name: &str) -> Option<(f64, f64)> {
     match name {
         "sample_period" => Some(SAMPLE_PERIOD_RANGE),
+        // The joining reference's switches and lengths (docs/design.md §4.6); Tuning::validate
+        // checks the finer rules (join_start exactly 0 or 1, join_share above 0).
+        "join_start" | "join_share" => Some((0.0, 1.0)),
+        "replan_err" | "replan_rearm" => Some((0.0, 1e3)),
+        "replan_cooldown" => Some((0.0, 1e4)),
         _ => None,
     }
 }
