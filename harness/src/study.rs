@@ -489,15 +489,31 @@ pub fn run(
     let dt = master.system().step;
     let n_steps = (spec.scenario.duration / dt).round() as usize;
     let paper = paper_bounds();
-    let mut metrics = study_metrics::compute(&samples, dt, hover, &enforced, &paper);
+    // The MPC plans its first angles from the measured tilt clipped into the angle box
+    // (docs/design.md §4.6), so a tilted start's first rate check counts from there (each bound
+    // set clips with its own box); the baselines' angle targets start level.
+    let from_tilt = matches!(spec.controller.as_str(), "mpc" | "mpc_dob");
+    let star = |b: &Bounds| {
+        let a = b.angle_att.abs();
+        let tilt = if from_tilt {
+            spec.scenario.attitude
+        } else {
+            [0.0; 3]
+        };
+        [tilt[0].clamp(-a, a), tilt[1].clamp(-a, a)]
+    };
+    let mut metrics =
+        study_metrics::compute_from(&samples, dt, hover, &enforced, &paper, star(&enforced));
+    let printed = study_metrics::violations_from(&samples, &paper, hover, star(&paper));
+    metrics.violations_paper = printed.samples;
     if diverged.is_some() {
         let last = samples.last().map_or(0.0, pos_err);
         metrics.iae += n_steps.saturating_sub(samples.len()) as f64 * dt * last;
     }
     Ok(StudyRun {
         spec: spec.clone(),
-        violations: study_metrics::violations(&samples, &enforced, hover),
-        violations_paper: study_metrics::violations(&samples, &paper, hover),
+        violations: study_metrics::violations_from(&samples, &enforced, hover, star(&enforced)),
+        violations_paper: printed,
         table,
         metrics,
         enforced,

@@ -224,6 +224,19 @@ pub fn compute(
     enforced: &Bounds,
     paper: &Bounds,
 ) -> Metrics {
+    compute_from(samples, dt, hover_thrust, enforced, paper, [0.0, 0.0])
+}
+
+/// As [`compute`], with the planned angles before the first sample `star_before` (rad, see
+/// [`violations_from`]): for a start with the vehicle tilted.
+pub fn compute_from(
+    samples: &[Sample],
+    dt: f64,
+    hover_thrust: f64,
+    enforced: &Bounds,
+    paper: &Bounds,
+    star_before: [f64; 2],
+) -> Metrics {
     let errs: Vec<f64> = samples
         .iter()
         .map(|s| {
@@ -243,8 +256,8 @@ pub fn compute(
                 dt_ * dt_ + s.tau.iter().map(|t| t * t).sum::<f64>()
             })
             .sum::<f64>();
-    let v = violations(samples, enforced, hover_thrust);
-    let vp = violations(samples, paper, hover_thrust);
+    let v = violations_from(samples, enforced, hover_thrust, star_before);
+    let vp = violations_from(samples, paper, hover_thrust, star_before);
     let mut times: Vec<f64> = samples.iter().map(|s| s.step_time * 1e6).collect();
     times.sort_by(f64::total_cmp);
     Metrics {
