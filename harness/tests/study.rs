@@ -511,3 +511,52 @@ fn simulate_real_fmus_like_fmpy() {
         assert_eq!(a, b, "{fmu}");
     }
 }
+
+/// docs/design.md, delay compensation: under the harness's Jacobi master with
+/// `input_delay = 1`, every controller's IAE through the FMUs stays within 1.3x of its
+/// Gauss-Seidel IAE in both paper scenarios, with no enforced violation added.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "release only: cargo test --release -p harness --test study"
+)]
+fn jacobi_with_delay_compensation_is_within_1_3x_of_gauss_seidel() {
+    fmu_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let jacobi_2 = dir.path().join("jacobi_2.toml");
+    std::fs::write(
+        &jacobi_2,
+        "description = \"scenario 2 under Jacobi\"\ngroup = \"master\"\npaper = 2\n\
+         algorithm = \"jacobi\"\n[wind]\nmodel = \"gust\"\n[controller]\ninput_delay = 1\n",
+    )
+    .unwrap();
+    let jacobi_1 = root().join("harness/scenarios/jacobi.toml");
+    let jac = run(
+        Command::new(env!("CARGO_BIN_EXE_harness"))
+            .current_dir(root())
+            .args(["study", "--json", "--quiet", "--tuning", "default"])
+            .arg(&jacobi_1)
+            .arg(&jacobi_2),
+        "harness study (Jacobi)",
+    );
+    let gs = run(
+        Command::new(env!("CARGO_BIN_EXE_harness"))
+            .current_dir(root())
+            .args(["study", "--json", "--quiet", "--tuning", "default"]),
+        "harness study (Gauss-Seidel)",
+    );
+    let (jac, gs) = (json_lines(&jac, "Jacobi"), json_lines(&gs, "Gauss-Seidel"));
+    for (j, g) in jac.iter().zip(&gs) {
+        assert_eq!(j["controller"], g["controller"]);
+        let (ij, ig) = (j["iae"].as_f64().unwrap(), g["iae"].as_f64().unwrap());
+        let what = format!("{} {}", g["scenario"], g["controller"]);
+        assert!(ij <= 1.3 * ig, "{what}: Jacobi IAE {ij} vs Gauss-Seidel {ig}");
+        assert!(
+            j["violations"].as_u64() <= g["violations"].as_u64(),
+            "{what}: violations {} vs {}",
+            j["violations"],
+            g["violations"]
+        );
+        assert_eq!(j["status"], "completed", "{what}");
+    }
+}
