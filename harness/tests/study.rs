@@ -550,7 +550,10 @@ fn jacobi_with_delay_compensation_is_within_1_3x_of_gauss_seidel() {
         assert_eq!(j["controller"], g["controller"]);
         let (ij, ig) = (j["iae"].as_f64().unwrap(), g["iae"].as_f64().unwrap());
         let what = format!("{} {}", g["scenario"], g["controller"]);
-        assert!(ij <= 1.3 * ig, "{what}: Jacobi IAE {ij} vs Gauss-Seidel {ig}");
+        assert!(
+            ij <= 1.3 * ig,
+            "{what}: Jacobi IAE {ij} vs Gauss-Seidel {ig}"
+        );
         assert!(
             j["violations"].as_u64() <= g["violations"].as_u64(),
             "{what}: violations {} vs {}",
