@@ -21,7 +21,7 @@ from test_fmus import cargo_json
 def study_iae(fmu_dir):
     runs = cargo_json("-p", "harness", "--", "study", "--scenario", "2", "--controller", "mpc_dob",
                       "--json", "--fmu-dir", str(fmu_dir))
-    assert len(runs) == 1 and runs[0]["controller"] == "mpc_dob" and runs[0]["scenario"] == 2
+    assert len(runs) == 1 and runs[0]["controller"] == "mpc_dob" and runs[0]["scenario"] == "paper_2"
     return runs[0]["iae"]
 
 

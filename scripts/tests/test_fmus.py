@@ -126,7 +126,7 @@ def test_tuning_paper_sets_the_printed_tables(controller_fmu):
 def test_fmu_coupling_reproduces_the_in_process_closed_loop(fmu_dir):
     [ref] = cargo_json("-p", "quad-sim", "--example", "closed_loop", "--",
                        "--json", "--scenario", "1", "--controller", "mpc")
-    assert (ref["scenario"], ref["controller"], ref["tuning"]) == (1, "mpc", "default")
+    assert (ref["scenario"], ref["controller"], ref["tuning"]) == ("paper_1", "mpc", "default")
     r = cosim.run(1, "mpc", fmu_dir=fmu_dir)
     assert r.diverged is None
     assert abs(r.metrics["iae"] - ref["iae"]) <= 1e-9, (r.metrics["iae"], ref["iae"])

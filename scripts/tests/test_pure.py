@@ -56,7 +56,8 @@ def test_json_record_has_exactly_the_study_fields():
     rec = r.json_record()
     assert list(rec) == ["scenario", "controller", "tuning", "iae", "rmse", "max_err", "violations",
                          "violations_paper", "worst_violation", "effort", "step_us_p50", "step_us_p99",
-                         "step_us_max", "solver_failures"]
+                         "step_us_max", "solver_failures", "tail_err", "settled", "status"]
+    assert rec["scenario"] == "paper_1" and rec["status"] == "completed"
     assert rec["iae"] is None  # NaN as JSON null, like serde_json
 
 
