@@ -21,8 +21,14 @@ pub(crate) fn is_initial_unknown_without_states(v: &ScalarVariable) -> bool {
 struct Problems(Vec<Problem>);
 
 impl Problems {
+    /// An error: the description breaks FMI 2.0 in a way an importer must refuse.
     fn add(&mut self, message: String) {
         self.0.push(Problem::new(message));
+    }
+
+    /// A warning: broken or suspect, but an importer can work around it.
+    fn warn(&mut self, message: String) {
+        self.0.push(Problem::warning(message));
     }
 
     /// xs:double may be INF or NaN; FMI quantities here may not.
@@ -37,7 +43,7 @@ impl Problems {
     /// XML 1.0 cannot carry most control characters, even as character references.
     fn xml_text(&mut self, what: &str, attribute: &str, value: &str) {
         if let Some(c) = value.chars().find(|c| !is_xml_char(*c)) {
-            self.add(format!(
+            self.warn(format!(
                 "{what}: {attribute} contains U+{:04X}, which XML 1.0 cannot represent",
                 c as u32
             ));
@@ -91,7 +97,7 @@ fn check_root(md: &ModelDescription, p: &mut Problems) {
     if let Some(dt) = &md.generation_date_and_time
         && !is_xs_date_time(dt)
     {
-        p.add(format!(
+        p.warn(format!(
             "{EL}: generationDateAndTime '{dt}' is not an xs:dateTime (e.g. 2024-05-01T12:00:00Z)"
         ));
     }
@@ -99,7 +105,7 @@ fn check_root(md: &ModelDescription, p: &mut Problems) {
         && c != "flat"
         && c != "structured"
     {
-        p.add(format!(
+        p.warn(format!(
             "{EL}: variableNamingConvention '{c}' is neither 'flat' nor 'structured'"
         ));
     }
@@ -143,10 +149,10 @@ fn check_units(md: &ModelDescription, p: &mut Problems) {
     for u in &md.unit_definitions {
         let el = format!("Unit '{}'", u.name);
         if u.name.is_empty() {
-            p.add("UnitDefinitions: a Unit has an empty name".to_string());
+            p.warn("UnitDefinitions: a Unit has an empty name".to_string());
         }
         if !names.insert(u.name.as_str()) {
-            p.add(format!("{el}: unit name is not unique"));
+            p.warn(format!("{el}: unit name is not unique"));
         }
         p.xml_text(&el, "name", &u.name);
         if let Some(b) = &u.base_unit {
@@ -157,10 +163,10 @@ fn check_units(md: &ModelDescription, p: &mut Problems) {
         for d in &u.display_units {
             let del = format!("{el} DisplayUnit '{}'", d.name);
             if d.name.is_empty() {
-                p.add(format!("{el}: a DisplayUnit has an empty name"));
+                p.warn(format!("{el}: a DisplayUnit has an empty name"));
             }
             if !display.insert(d.name.as_str()) {
-                p.add(format!(
+                p.warn(format!(
                     "{del}: display unit name is not unique in its unit"
                 ));
             }
@@ -187,14 +193,14 @@ fn check_unit_refs(
     if let Some(u) = unit
         && declared.is_none()
     {
-        p.add(format!(
+        p.warn(format!(
             "{what}: unit '{u}' is not declared in UnitDefinitions"
         ));
     }
     if let Some(d) = display_unit {
         match (unit, declared) {
-            (None, _) => p.add(format!("{what}: displayUnit '{d}' given without a unit")),
-            (Some(u), Some(decl)) if !decl.display_units.iter().any(|x| x.name == d) => p.add(
+            (None, _) => p.warn(format!("{what}: displayUnit '{d}' given without a unit")),
+            (Some(u), Some(decl)) if !decl.display_units.iter().any(|x| x.name == d) => p.warn(
                 format!("{what}: displayUnit '{d}' is not a DisplayUnit of unit '{u}'"),
             ),
             _ => {}
@@ -207,7 +213,7 @@ fn check_types(md: &ModelDescription, p: &mut Problems) {
     for t in &md.type_definitions {
         let el = format!("SimpleType '{}'", t.name);
         if t.name.is_empty() {
-            p.add("TypeDefinitions: a SimpleType has an empty name".to_string());
+            p.warn("TypeDefinitions: a SimpleType has an empty name".to_string());
         }
         if !names.insert(t.name.as_str()) {
             p.add(format!("{el}: type name is not unique"));
@@ -270,10 +276,10 @@ fn check_log_categories(md: &ModelDescription, p: &mut Problems) {
     for c in &md.log_categories {
         let el = format!("LogCategories/Category '{}'", c.name);
         if c.name.is_empty() {
-            p.add("LogCategories: a Category has an empty name".to_string());
+            p.warn("LogCategories: a Category has an empty name".to_string());
         }
         if !names.insert(c.name.as_str()) {
-            p.add(format!("{el}: category name is not unique"));
+            p.warn(format!("{el}: category name is not unique"));
         }
         p.xml_text(&el, "name", &c.name);
         p.xml_opt(&el, "description", &c.description);
@@ -306,7 +312,7 @@ fn check_default_experiment(md: &ModelDescription, p: &mut Problems) {
         && t.is_finite()
         && t <= 0.0
     {
-        p.add(format!("{EL}: tolerance={t} is not positive"));
+        p.warn(format!("{EL}: tolerance={t} is not positive"));
     }
 }
 
@@ -342,7 +348,7 @@ fn legal_initials(c: Causality, v: Variability) -> &'static [Initial] {
 
 fn check_variables(md: &ModelDescription, p: &mut Problems) {
     let mut names: HashMap<&str, usize> = HashMap::new();
-    let mut vrs: HashMap<(VarType, u32), &str> = HashMap::new();
+    let mut vrs: HashMap<(VarType, u32), Vec<usize>> = HashMap::new();
     let mut independents = Vec::new();
     let structured = md.variable_naming_convention.as_deref() == Some("structured");
 
@@ -361,25 +367,22 @@ fn check_variables(md: &ModelDescription, p: &mut Problems) {
         p.xml_opt(&el, "description", &v.description);
         if structured {
             if !is_structured_name(&v.name) {
-                p.add(format!(
+                p.warn(format!(
                     "{el}: not a legal name for variableNamingConvention 'structured'"
                 ));
             }
         } else if v.name.contains(['\r', '\n', '\t']) {
-            p.add(format!(
+            p.warn(format!(
                 "{el}: a 'flat' name may not contain tab, line feed or carriage return"
             ));
         }
 
-        // FMI 2.0 aliases share a value reference; this project's FMUs have none, so a repeated
-        // one is treated as a mistake.
-        let space = v.var_type();
-        if let Some(other) = vrs.insert((space, v.value_reference), v.name.as_str()) {
-            p.add(format!(
-                "{el}: valueReference {} of type {space:?} is already used by '{other}'",
-                v.value_reference
-            ));
-        }
+        // Variables of one type sharing a value reference are aliases (FMI 2.0 section 2.2.7:
+        // the reference is unique per base type "with exception of variables that have
+        // identical values"). Legal; checked below as sets.
+        vrs.entry((v.var_type(), v.value_reference))
+            .or_default()
+            .push(i);
 
         if v.causality == Causality::Independent {
             independents.push(v.name.as_str());
@@ -397,6 +400,12 @@ fn check_variables(md: &ModelDescription, p: &mut Problems) {
         check_kind(md, v, &el, p);
     }
 
+    let mut sets: Vec<&Vec<usize>> = vrs.values().filter(|s| s.len() > 1).collect();
+    sets.sort();
+    for set in sets {
+        check_alias_set(md, set, p);
+    }
+
     if independents.len() > 1 {
         p.add(format!(
             "ModelVariables: at most one independent variable is allowed, found {}",
@@ -409,13 +418,59 @@ fn check_variables(md: &ModelDescription, p: &mut Problems) {
     }
 }
 
+/// One alias set (indices into ModelVariables, in order, at least two). An alias set is one
+/// value, so at most one of its variables may carry a start value (the FMI Library behind the
+/// FMU Compliance Checker refuses more); constants that agree are one value written twice.
+/// Members of different variability or causality are legal but suspect (setting one changes
+/// the other): a warning.
+fn check_alias_set(md: &ModelDescription, set: &[usize], p: &mut Problems) {
+    let vars: Vec<&ScalarVariable> = set.iter().map(|&i| &md.model_variables[i]).collect();
+    let first = vars[0];
+    let what = format!(
+        "valueReference {} of type {:?}",
+        first.value_reference,
+        first.var_type()
+    );
+    let with_start: Vec<&ScalarVariable> = vars
+        .iter()
+        .copied()
+        .filter(|v| v.kind.has_start())
+        .collect();
+    if with_start.len() > 1 {
+        let agreeing_constants = with_start.iter().all(|v| {
+            v.effective_variability() == Variability::Constant && v.kind == with_start[0].kind
+        });
+        if !agreeing_constants {
+            p.add(format!(
+                "ScalarVariable '{}': aliases of {what} ({}) have more than one start value: at most one variable of an alias set may have one",
+                with_start[1].name,
+                names_of(&with_start),
+            ));
+        }
+    }
+    let differ = |f: &dyn Fn(&ScalarVariable) -> String| vars.iter().any(|v| f(v) != f(first));
+    if differ(&|v| v.effective_variability().to_string()) || differ(&|v| v.causality.to_string()) {
+        p.warn(format!(
+            "aliases of {what} ({}) differ in causality or variability",
+            names_of(&vars)
+        ));
+    }
+}
+
+fn names_of(vars: &[&ScalarVariable]) -> String {
+    vars.iter()
+        .map(|v| format!("'{}'", v.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// False when the (causality, variability, initial) triple is illegal.
 fn check_variability_and_initial(v: &ScalarVariable, el: &str, p: &mut Problems) -> bool {
     let is_real = matches!(v.kind, VariableKind::Real(_));
     let variability = v.effective_variability();
     if !is_real {
         match v.variability {
-            None => p.add(format!(
+            None => p.warn(format!(
                 "{el}: a {} variable needs an explicit variability (the default, continuous, is for Real only)",
                 v.kind.type_name()
             )),
@@ -476,11 +531,11 @@ fn check_start(v: &ScalarVariable, consistent: bool, el: &str, p: &mut Problems)
     }
     if has {
         if v.causality == Causality::Independent {
-            p.add(format!(
+            p.warn(format!(
                 "{el}: an independent variable may not have a start value"
             ));
         } else if initial == Some(Initial::Calculated) {
-            p.add(format!(
+            p.warn(format!(
                 "{el}: a start value is not allowed with initial 'calculated'"
             ));
         }
@@ -672,7 +727,7 @@ fn check_model_structure(md: &ModelDescription, p: &mut Problems) {
                     "{el}: index out of range 1..={n} (1-based into ModelVariables)"
                 ));
             } else if u.index <= previous {
-                p.add(format!(
+                p.warn(format!(
                     "{el} ('{}'): indices must be strictly ascending",
                     name_of(u.index)
                 ));
@@ -702,7 +757,7 @@ fn check_model_structure(md: &ModelDescription, p: &mut Problems) {
                 ..
             }) => *s,
             _ => {
-                p.add(format!(
+                p.warn(format!(
                     "ModelStructure/Derivatives/Unknown index={}: '{}' is not a Real variable with a derivative attribute",
                     u.index, der.name
                 ));
@@ -741,13 +796,13 @@ fn compare_sets(
 ) {
     let actual: BTreeSet<u32> = actual.iter().map(|u| u.index).collect();
     for i in expected.difference(&actual) {
-        p.add(format!(
+        p.warn(format!(
             "ScalarVariable '{}' (index {i}) is missing from ModelStructure/{list}",
             name_of(*i)
         ));
     }
     for i in actual.difference(expected) {
-        p.add(format!(
+        p.warn(format!(
             "ModelStructure/{list}/Unknown index={i}: '{}' is not {what}",
             name_of(*i)
         ));
@@ -764,8 +819,8 @@ fn check_dependencies(list: &str, el: &str, u: &Unknown, n: u32, p: &mut Problem
     }
     if let Some(kinds) = &u.dependencies_kind {
         match &u.dependencies {
-            None => p.add(format!("{el}: dependenciesKind given without dependencies")),
-            Some(deps) if deps.len() != kinds.len() => p.add(format!(
+            None => p.warn(format!("{el}: dependenciesKind given without dependencies")),
+            Some(deps) if deps.len() != kinds.len() => p.warn(format!(
                 "{el}: dependencies has {} entries but dependenciesKind has {}",
                 deps.len(),
                 kinds.len()
@@ -780,7 +835,7 @@ fn check_dependencies(list: &str, el: &str, u: &Unknown, n: u32, p: &mut Problem
         };
         for k in kinds {
             if !allowed.contains(&k.as_str()) {
-                p.add(format!(
+                p.warn(format!(
                     "{el}: dependenciesKind '{k}' is not one of {}",
                     allowed.join(", ")
                 ));

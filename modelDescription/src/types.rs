@@ -647,17 +647,43 @@ impl Unknown {
     }
 }
 
+/// How bad a [`Problem`] is for an importer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Severity {
+    /// The description breaks FMI 2.0 in a way that makes it ambiguous or unusable (a name or
+    /// an alias set that is not unique, a number that is not finite, an index out of range, an
+    /// illegal causality/variability/initial, a missing start value): an importer refuses it.
+    Error,
+    /// FMI 2.0 is broken (or a construct is legal but suspect) in a way an importer can work
+    /// around: incomplete `ModelStructure` lists, undeclared units, a malformed date.
+    Warning,
+}
+
 /// One violated FMI rule, found by [`ModelDescription::check`](crate::ModelDescription::check).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Problem {
+    pub severity: Severity,
     pub message: String,
 }
 
 impl Problem {
+    /// An [`Severity::Error`].
     pub fn new(message: impl Into<String>) -> Self {
         Problem {
+            severity: Severity::Error,
             message: message.into(),
         }
+    }
+
+    pub fn warning(message: impl Into<String>) -> Self {
+        Problem {
+            severity: Severity::Warning,
+            message: message.into(),
+        }
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
     }
 }
 

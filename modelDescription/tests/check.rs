@@ -278,22 +278,96 @@ fn independent_is_real_and_unique() {
 }
 
 #[test]
-fn value_references_unique_per_type() {
-    // Two Reals.
+fn value_references_unique_per_type_except_aliases() {
+    // An alias set is one value: two start values in it are an error (mass and u_thrust both
+    // have one), and an input aliased to a parameter is suspect (a warning).
     expect(
         |md| var_mut(md, idx::MASS).value_reference = 1,
-        &["ScalarVariable 'mass': valueReference 1 of type Real is already used by 'u_thrust'"],
+        &[
+            "ScalarVariable 'mass': aliases of valueReference 1 of type Real ('u_thrust', 'mass') have more than one start value: at most one variable of an alias set may have one",
+            "aliases of valueReference 1 of type Real ('u_thrust', 'mass') differ in causality or variability",
+        ],
     );
-    // Integer and Enumeration share one space.
+    // Integer and Enumeration share one space: mode (an input) joins n_steps (an output).
     expect(
         |md| var_mut(md, idx::MODE).value_reference = 10,
-        &["ScalarVariable 'mode': valueReference 10 of type Integer is already used by 'n_steps'"],
+        &[
+            "aliases of valueReference 10 of type Integer ('n_steps', 'mode') differ in causality or variability",
+        ],
+    );
+    // A plain alias is legal FMI 2.0: the continuous output body.phi read under a second name.
+    let mut md = full();
+    let mut alias = md.model_variables[idx::PHI as usize - 1].clone();
+    alias.name = "phi_alias".into();
+    md.model_variables.push(alias);
+    let n = md.model_variables.len() as u32;
+    md.model_structure.outputs.push(Unknown::new(n));
+    md.model_structure.initial_unknowns.push(Unknown::new(n));
+    assert_eq!(problems(&md), Vec::<String>::new());
+    // Two constants of one value may both say it.
+    let mut md = full();
+    let mut c = md.model_variables[idx::C_CONST as usize - 1].clone();
+    c.name = "c_const_alias".into();
+    md.model_variables.push(c.clone());
+    assert_eq!(problems(&md), Vec::<String>::new());
+    // ... but not two different values.
+    if let VariableKind::Real(r) = &mut c.kind {
+        r.start = Some(2.0);
+    }
+    c.name = "c_other".into();
+    md.model_variables.push(c);
+    assert_eq!(
+        problems(&md),
+        [
+            "ScalarVariable 'c_const_alias': aliases of valueReference 4294967295 of type Real ('c_const', 'c_const_alias', 'c_other') have more than one start value: at most one variable of an alias set may have one"
+        ]
     );
     // Different types may share a number: Real 0, Boolean 0 and String 0 are all in the valid fixture.
     let md = full();
     assert_eq!(md.variable("time").unwrap().value_reference, 0);
     assert_eq!(md.variable("enabled").unwrap().value_reference, 0);
     assert_eq!(md.variable("label").unwrap().value_reference, 0);
+}
+
+#[test]
+fn severities() {
+    let errors = |md: &ModelDescription| -> Vec<String> {
+        md.check()
+            .into_iter()
+            .filter(Problem::is_error)
+            .map(|p| p.message)
+            .collect()
+    };
+    let warnings = |md: &ModelDescription| -> Vec<String> {
+        md.check()
+            .into_iter()
+            .filter(|p| p.severity == Severity::Warning)
+            .map(|p| p.message)
+            .collect()
+    };
+    // Refused: what makes the description ambiguous or unusable.
+    let mut md = full();
+    var_mut(&mut md, idx::MASS).name = "u_thrust".into();
+    assert_eq!(errors(&md).len(), 1, "{:?}", md.check());
+    let mut md = full();
+    real_mut(&mut md, idx::MASS).start = Some(f64::INFINITY);
+    assert_eq!(
+        errors(&md),
+        ["ScalarVariable 'mass': start=inf is not finite"]
+    );
+    let mut md = full();
+    md.model_structure.outputs.push(Unknown::new(999));
+    assert!(
+        errors(&md).iter().any(|m| m.contains("index out of range")),
+        "{:?}",
+        md.check()
+    );
+    // Warned: what an importer can work around.
+    let mut md = full();
+    md.generation_date_and_time = Some("yesterday".into());
+    md.model_structure.outputs.clear();
+    assert!(errors(&md).is_empty(), "{:?}", md.check());
+    assert_eq!(warnings(&md).len(), 1 + 5, "{:?}", md.check());
 }
 
 #[test]
