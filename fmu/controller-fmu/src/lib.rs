@@ -21,7 +21,7 @@ use quad_fmi::{Naming, Role, declare, declare_outputs, sentence};
 use quad_model::mixer::rotor_speeds;
 use quad_model::{Fields, QuadParams, State, Wrench};
 use serde::{Deserialize, Serialize};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 const STATE_VERSION: u32 = 2;
 /// An Integer output: name, description, reader.
@@ -159,11 +159,8 @@ impl QuadControllerFmu {
 }
 
 impl Model for QuadControllerFmu {
-    fn declaration() -> &'static Declaration<Self> {
-        static D: OnceLock<Declaration<QuadControllerFmu>> = OnceLock::new();
-        D.get_or_init(|| {
-            declaration().unwrap_or_else(|e| panic!("QuadController declaration: {e}"))
-        })
+    fn declaration() -> Result<Declaration<Self>, String> {
+        declaration().map_err(|e| format!("QuadController declaration: {e}"))
     }
 
     fn usage_html() -> &'static str {

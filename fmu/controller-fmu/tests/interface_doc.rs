@@ -7,7 +7,9 @@ use std::path::Path;
 #[test]
 fn the_interface_document_lists_the_declared_variables() {
     let doc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/fmu-interface.md");
-    let table = QuadController::QuadControllerFmu::declaration().markdown_table();
+    let table = QuadController::QuadControllerFmu::declaration()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .markdown_table();
     let update = std::env::var_os("UPDATE_DOCS").is_some();
     fmi2_export::sync_generated_section(&doc, "QuadController variables", &table, update)
         .unwrap_or_else(|e| panic!("{e}"));

@@ -152,33 +152,46 @@ pub fn fmi2_get_version() -> *const c_char {
 pub fn fmi2rs_documentation<M: Model>(
     cell: &'static std::sync::OnceLock<std::ffi::CString>,
 ) -> *const c_char {
-    let page = || {
-        let html = M::declaration().documentation_html(M::usage_html());
-        std::ffi::CString::new(html.replace('\0', "")).expect("NULs removed")
+    let page = || -> Result<std::ffi::CString, String> {
+        let html = M::declaration()?.documentation_html(M::usage_html());
+        Ok(std::ffi::CString::new(html.replace('\0', "")).expect("NULs removed"))
     };
-    match catch_unwind(|| cell.get_or_init(page).as_ptr()) {
-        Ok(p) => p,
-        Err(p) => {
-            eprintln!(
-                "fmi2rsDocumentation: internal error: {}",
-                panic_message(p.as_ref())
-            );
-            std::ptr::null()
-        }
-    }
+    cached("fmi2rsDocumentation", cell, page)
 }
 
-/// The generated modelDescription.xml, NUL-terminated, valid for the life of the library;
-/// NULL if the declaration cannot be built (the error is then printed to stderr, as there is
-/// no logger).
-pub fn fmi2rs_model_description<M: Model>() -> *const c_char {
-    match catch_unwind(|| M::declaration().xml_cstr().as_ptr()) {
-        Ok(p) => p,
+/// The generated modelDescription.xml, NUL-terminated and cached in `cell`; NULL if the
+/// declaration cannot be built (the error is then printed to stderr, as there is no logger).
+pub fn fmi2rs_model_description<M: Model>(
+    cell: &'static std::sync::OnceLock<std::ffi::CString>,
+) -> *const c_char {
+    cached("fmi2rsModelDescription", cell, || {
+        Ok(M::declaration()?.xml_cstr().to_owned())
+    })
+}
+
+/// The string in `cell`, built by `make` on the first call; NULL (with the reason on stderr,
+/// there is no logger) if it cannot be built. The cell lives as long as the library: only
+/// packagers call these two symbols, once each.
+fn cached(
+    function: &str,
+    cell: &'static std::sync::OnceLock<std::ffi::CString>,
+    make: impl FnOnce() -> Result<std::ffi::CString, String>,
+) -> *const c_char {
+    let r = catch_unwind(AssertUnwindSafe(|| -> Result<*const c_char, String> {
+        if let Some(c) = cell.get() {
+            return Ok(c.as_ptr());
+        }
+        let c = make()?;
+        Ok(cell.get_or_init(|| c).as_ptr())
+    }));
+    match r {
+        Ok(Ok(p)) => p,
+        Ok(Err(e)) => {
+            eprintln!("{function}: {e}");
+            std::ptr::null()
+        }
         Err(p) => {
-            eprintln!(
-                "fmi2rsModelDescription: internal error: {}",
-                panic_message(p.as_ref())
-            );
+            eprintln!("{function}: internal error: {}", panic_message(p.as_ref()));
             std::ptr::null()
         }
     }
@@ -215,7 +228,14 @@ pub unsafe fn fmi2_instantiate<M: Model>(
     let guid = unsafe { opt_str(guid) };
     let resource_location = unsafe { opt_str(resource_location) };
     let r = catch_unwind(AssertUnwindSafe(|| {
-        let decl = M::declaration();
+        let decl = match M::declaration() {
+            Ok(d) => d,
+            Err(e) => {
+                let logger = Logger::new(name.as_deref().unwrap_or(""), callbacks, &[], false);
+                logger.error(&format!("fmi2Instantiate: {e}"));
+                return std::ptr::null_mut();
+            }
+        };
         let logger = Logger::new(
             name.as_deref().unwrap_or(""),
             callbacks,
@@ -285,6 +305,7 @@ pub unsafe fn fmi2_instantiate<M: Model>(
             );
         }
         match Instance::<M>::create(
+            decl,
             logger.clone(),
             name,
             resource_location.clone(),
@@ -503,7 +524,7 @@ fn capability_check<M: Model>(
     function: &str,
     serialize: bool,
 ) -> Result<(), Status> {
-    let caps = M::declaration().capabilities();
+    let caps = inst.declaration().capabilities();
     let (ok, flag) = if serialize {
         (caps.can_serialize_fmu_state, "canSerializeFMUstate")
     } else {
@@ -660,7 +681,7 @@ pub unsafe fn fmi2_de_serialize_fmu_state<M: Model>(
                 array(F, "serializedState[]", bytes.cast::<u8>(), size)
             );
             let slot = tri!(inst, out(F, "FMUstate pointer", state));
-            let snap = match Snapshot::deserialize(blob, M::declaration().guid()) {
+            let snap = match Snapshot::deserialize(blob, inst.declaration().guid()) {
                 Ok(s) => s,
                 Err(e) => return refused(inst, format!("{F}: {e}")),
             };

@@ -3,10 +3,11 @@
 
 use std::ffi::{CStr, CString, c_int};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use model_description::{Causality, Initial, VarType, Variability};
 
-use crate::declaration::{Value, Variable};
+use crate::declaration::{Declaration, Value, Variable};
 use crate::ffi::{FMI2_FALSE, FMI2_TRUE, Status};
 use crate::fmu_state::{LayerState, Snapshot};
 use crate::logger::Logger;
@@ -142,6 +143,9 @@ pub(crate) fn time_tolerance(t: f64) -> f64 {
 pub struct Instance<M: Model> {
     /// First field (repr(C)), so a pointer can be checked before it is trusted.
     magic: u64,
+    /// The instance's own declaration (built at `fmi2Instantiate`, freed with the instance,
+    /// so nothing outlives the last instance when the library is unloaded).
+    decl: Arc<Declaration<M>>,
     pub(crate) logger: Logger,
     instance_name: String,
     resource_location: Option<String>,
@@ -163,6 +167,7 @@ pub struct Instance<M: Model> {
 impl<M: Model> Instance<M> {
     /// Creates the model through [`Model::new`] and applies the declared start values.
     pub(crate) fn create(
+        decl: Declaration<M>,
         logger: Logger,
         instance_name: String,
         resource_location: Option<String>,
@@ -170,6 +175,7 @@ impl<M: Model> Instance<M> {
         visible: bool,
     ) -> Result<Self, String> {
         let model = new_model::<M>(
+            &decl,
             &logger,
             &instance_name,
             resource_location.as_deref(),
@@ -178,6 +184,7 @@ impl<M: Model> Instance<M> {
         )?;
         Ok(Instance {
             magic: instance_mark::<M>(),
+            decl: Arc::new(decl),
             logger,
             instance_name,
             resource_location,
@@ -219,6 +226,10 @@ impl<M: Model> Instance<M> {
     /// the memory is still mapped; best effort).
     pub(crate) fn unmark(&mut self) {
         self.magic = 0;
+    }
+
+    pub(crate) fn declaration(&self) -> &Declaration<M> {
+        &self.decl
     }
 
     pub(crate) fn state(&self) -> MachineState {
@@ -349,6 +360,7 @@ impl<M: Model> Instance<M> {
     pub(crate) fn reset(&mut self) -> Status {
         self.trace(|| "fmi2Reset".to_string());
         match new_model::<M>(
+            &self.decl,
             &self.logger,
             &self.instance_name,
             self.resource_location.as_deref(),
@@ -437,8 +449,16 @@ impl<M: Model> Instance<M> {
 
     // ---- get ----------------------------------------------------------------------------
 
-    fn lookup(&self, function: &str, t: VarType, vr: u32) -> Result<&'static Variable<M>, Status> {
-        M::declaration().by_vr(t, vr).ok_or_else(|| {
+    /// The variable behind `vr` in `decl` (the instance's own, passed in so that the model
+    /// can be borrowed mutably while the variable is used).
+    fn lookup<'d>(
+        &self,
+        decl: &'d Declaration<M>,
+        function: &str,
+        t: VarType,
+        vr: u32,
+    ) -> Result<&'d Variable<M>, Status> {
+        decl.by_vr(t, vr).ok_or_else(|| {
             self.refuse(&format!(
                 "{function}: unknown value reference {vr} (no {} variable has it)",
                 space_name(t)
@@ -447,8 +467,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> Status {
+        let decl = Arc::clone(&self.decl);
         for (&vr, o) in vrs.iter().zip(out) {
-            match self.lookup("fmi2GetReal", VarType::Real, vr) {
+            match self.lookup(&decl, "fmi2GetReal", VarType::Real, vr) {
                 Ok(Variable {
                     value: Value::Real(r),
                     ..
@@ -461,8 +482,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn get_integer(&self, vrs: &[u32], out: &mut [c_int]) -> Status {
+        let decl = Arc::clone(&self.decl);
         for (&vr, o) in vrs.iter().zip(out) {
-            match self.lookup("fmi2GetInteger", VarType::Integer, vr) {
+            match self.lookup(&decl, "fmi2GetInteger", VarType::Integer, vr) {
                 Ok(v) => match &v.value {
                     Value::Integer(x) => *o = (x.get)(&self.model),
                     Value::Enumeration(x) => *o = (x.get)(&self.model),
@@ -475,8 +497,9 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn get_boolean(&self, vrs: &[u32], out: &mut [c_int]) -> Status {
+        let decl = Arc::clone(&self.decl);
         for (&vr, o) in vrs.iter().zip(out) {
-            match self.lookup("fmi2GetBoolean", VarType::Boolean, vr) {
+            match self.lookup(&decl, "fmi2GetBoolean", VarType::Boolean, vr) {
                 Ok(Variable {
                     value: Value::Boolean(b),
                     ..
@@ -501,9 +524,10 @@ impl<M: Model> Instance<M> {
         vrs: &[u32],
         out: &mut [*const std::ffi::c_char],
     ) -> Status {
+        let decl = Arc::clone(&self.decl);
         let mut strings = Vec::with_capacity(vrs.len());
         for &vr in vrs {
-            let v = match self.lookup("fmi2GetString", VarType::String, vr) {
+            let v = match self.lookup(&decl, "fmi2GetString", VarType::String, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -596,9 +620,10 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        let decl = Arc::clone(&self.decl);
         const F: &str = "fmi2SetReal";
         for (&vr, &x) in vrs.iter().zip(values) {
-            let v = match self.lookup(F, VarType::Real, vr) {
+            let v = match self.lookup(&decl, F, VarType::Real, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -621,9 +646,10 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn set_integer(&mut self, vrs: &[u32], values: &[c_int]) -> Status {
+        let decl = Arc::clone(&self.decl);
         const F: &str = "fmi2SetInteger";
         for (&vr, &x) in vrs.iter().zip(values) {
-            let v = match self.lookup(F, VarType::Integer, vr) {
+            let v = match self.lookup(&decl, F, VarType::Integer, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -659,9 +685,10 @@ impl<M: Model> Instance<M> {
     }
 
     pub(crate) fn set_boolean(&mut self, vrs: &[u32], values: &[c_int]) -> Status {
+        let decl = Arc::clone(&self.decl);
         const F: &str = "fmi2SetBoolean";
         for (&vr, &x) in vrs.iter().zip(values) {
-            let v = match self.lookup(F, VarType::Boolean, vr) {
+            let v = match self.lookup(&decl, F, VarType::Boolean, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -682,9 +709,10 @@ impl<M: Model> Instance<M> {
 
     /// `values[i]` is `None` where the master passed a NULL string.
     pub(crate) fn set_string(&mut self, vrs: &[u32], values: &[Option<&CStr>]) -> Status {
+        let decl = Arc::clone(&self.decl);
         const F: &str = "fmi2SetString";
         for (&vr, x) in vrs.iter().zip(values) {
-            let v = match self.lookup(F, VarType::String, vr) {
+            let v = match self.lookup(&decl, F, VarType::String, vr) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -729,7 +757,7 @@ impl<M: Model> Instance<M> {
     /// A snapshot of the model (its `save_state` bytes) and of the layer.
     pub(crate) fn snapshot(&self) -> Result<Snapshot, Status> {
         match self.model.save_state() {
-            Ok(bytes) => Ok(Snapshot::new(M::declaration().guid(), self.layer(), bytes)),
+            Ok(bytes) => Ok(Snapshot::new(self.decl.guid(), self.layer(), bytes)),
             Err(e) => Err(self.refuse(&format!(
                 "fmi2GetFMUstate: the model could not save its state: {e}"
             ))),
@@ -739,7 +767,7 @@ impl<M: Model> Instance<M> {
     /// Restores a snapshot: the model loads its bytes, the layer takes back time, stop time,
     /// flags and calling-sequence state. If the model refuses, the instance enters Error.
     pub(crate) fn restore(&mut self, s: &Snapshot) -> Status {
-        let guid = M::declaration().guid();
+        let guid = self.decl.guid();
         if s.guid != guid {
             return self.refuse(&format!(
                 "fmi2SetFMUstate: the FMU state belongs to the FMU with GUID {}, not to this one ({guid})",
@@ -762,9 +790,8 @@ impl<M: Model> Instance<M> {
         // to where it was when it can.
         let backup = self.model.save_state().ok();
         let loaded = match self.model.load_state(&s.model) {
-            Ok(()) => {
-                check_declared(&self.model).map_err(|e| format!("the FMU state is refused: {e}"))
-            }
+            Ok(()) => check_declared(&self.decl, &self.model)
+                .map_err(|e| format!("the FMU state is refused: {e}")),
             Err(e) => Err(format!("the model could not load the state: {e}")),
         };
         if let Err(e) = loaded {
@@ -787,8 +814,8 @@ impl<M: Model> Instance<M> {
 
 /// `Err` naming the first settable variable whose value the setter would refuse (outside its
 /// declared min/max, or not an item of its enumeration).
-fn check_declared<M: Model>(model: &M) -> Result<(), String> {
-    for v in M::declaration().variables() {
+fn check_declared<M: Model>(decl: &Declaration<M>, model: &M) -> Result<(), String> {
+    for v in decl.variables() {
         let checked = match &v.value {
             Value::Real(r) if r.set.is_some() => check_bounds((r.get)(model), r.min, r.max)
                 .map_err(|e| format!("{} = {}: {e}", v.describe(), (r.get)(model))),
@@ -814,6 +841,7 @@ fn check_declared<M: Model>(model: &M) -> Result<(), String> {
 }
 
 fn new_model<M: Model>(
+    decl: &Declaration<M>,
     logger: &Logger,
     instance_name: &str,
     resource_location: Option<&str>,
@@ -828,8 +856,7 @@ fn new_model<M: Model>(
         logger,
     };
     let mut model = M::new(&ctx).map_err(|e| e.to_string())?;
-    M::declaration()
-        .apply_start_values(&mut model)
+    decl.apply_start_values(&mut model)
         .map_err(|e| format!("declaration error: {e}"))?;
     model.start_values_applied();
     Ok(model)

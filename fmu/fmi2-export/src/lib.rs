@@ -7,7 +7,6 @@
 //! and the get/set dispatch, so the XML and the binary cannot disagree.
 //!
 //! ```
-//! use std::sync::OnceLock;
 //! use fmi2_export::{
 //!     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
 //! };
@@ -18,22 +17,19 @@
 //! }
 //!
 //! impl Model for Decay {
-//!     fn declaration() -> &'static Declaration<Self> {
-//!         static D: OnceLock<Declaration<Decay>> = OnceLock::new();
-//!         D.get_or_init(|| {
-//!             let mut b = DeclarationBuilder::<Decay>::new("Decay", "Decay");
-//!             b.default_experiment(0.0, 1.0, 0.01);
-//!             b.real("k", |m| m.k)
-//!                 .parameter()
-//!                 .start(1.0)
-//!                 .description("decay rate (1/s)")
-//!                 .setter(|m, v| {
-//!                     m.k = v;
-//!                     Ok(())
-//!                 });
-//!             b.real("x", |m| m.x).output();
-//!             b.build().unwrap_or_else(|e| panic!("{e}"))
-//!         })
+//!     fn declaration() -> Result<Declaration<Self>, String> {
+//!         let mut b = DeclarationBuilder::<Decay>::new("Decay", "Decay");
+//!         b.default_experiment(0.0, 1.0, 0.01);
+//!         b.real("k", |m| m.k)
+//!             .parameter()
+//!             .start(1.0)
+//!             .description("decay rate (1/s)")
+//!             .setter(|m, v| {
+//!                 m.k = v;
+//!                 Ok(())
+//!             });
+//!         b.real("x", |m| m.x).output();
+//!         b.build()
 //!     }
 //!     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
 //!         Ok(Decay { k: 0.0, x: 1.0 })
@@ -68,8 +64,9 @@
 //!
 //! // The packager's view: the XML through the C ABI, the documentation page.
 //! let xml = unsafe { std::ffi::CStr::from_ptr(fmi2rsModelDescription()) };
-//! assert!(xml.to_str().unwrap().contains(Decay::declaration().guid()));
-//! let html = Decay::declaration().documentation_html("<p>Set k, read x.</p>");
+//! let decl = Decay::declaration().unwrap();
+//! assert!(xml.to_str().unwrap().contains(decl.guid()));
+//! let html = decl.documentation_html("<p>Set k, read x.</p>");
 //! assert!(html.contains("decay rate (1/s)"));
 //! ```
 //!
@@ -211,10 +208,12 @@ pub enum StepError {
 /// [`Model::exit_initialization`]; then per communication point the setters of inputs and
 /// tunable parameters, [`Model::do_step`] and the getters.
 pub trait Model: Send + Sized + 'static {
-    /// The model's interface, built once per type (e.g. in a `static OnceLock`) and never
-    /// changed. A declaration that fails to build may panic here: every entry point catches it
-    /// (`fmi2Instantiate` returns NULL).
-    fn declaration() -> &'static Declaration<Self>;
+    /// Builds the model's interface ([`DeclarationBuilder::build`]). Called at every
+    /// `fmi2Instantiate`: the instance owns its declaration and frees it with itself, so that
+    /// loading and unloading the library leaves nothing allocated (a declaration kept in a
+    /// `static` is never dropped and is lost when the library is unloaded). It must build the
+    /// same declaration every time. An error makes `fmi2Instantiate` log it and return NULL.
+    fn declaration() -> Result<Declaration<Self>, String>;
 
     /// A new model. The declared start values are applied right after, through the setters,
     /// so the values set here for declared variables are overwritten.
@@ -295,7 +294,9 @@ macro_rules! export_fmu {
         #[unsafe(no_mangle)]
         #[allow(non_snake_case)]
         pub unsafe extern "C" fn fmi2rsModelDescription() -> *const ::std::ffi::c_char {
-            $crate::abi::fmi2rs_model_description::<$model>()
+            // Built on the first call only (packagers call it; importers read the XML file).
+            static XML: ::std::sync::OnceLock<::std::ffi::CString> = ::std::sync::OnceLock::new();
+            $crate::abi::fmi2rs_model_description::<$model>(&XML)
         }
 
         /// # Safety

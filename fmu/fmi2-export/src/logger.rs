@@ -1,6 +1,7 @@
 //! The instance's handle on the master's logger callback.
 
 use std::ffi::CString;
+use std::sync::Arc;
 
 use model_description::LogCategory;
 
@@ -19,7 +20,7 @@ use crate::ffi::{Fmi2CallbackFunctions, Status};
 pub struct Logger {
     instance_name: CString,
     callbacks: Fmi2CallbackFunctions,
-    categories: &'static [LogCategory],
+    categories: Arc<[LogCategory]>,
     enabled: Vec<bool>,
 }
 
@@ -27,13 +28,13 @@ impl Logger {
     pub(crate) fn new(
         instance_name: &str,
         callbacks: Fmi2CallbackFunctions,
-        categories: &'static [LogCategory],
+        categories: &[LogCategory],
         logging_on: bool,
     ) -> Self {
         Logger {
             instance_name: c_string_lossy(instance_name),
             callbacks,
-            categories,
+            categories: categories.into(),
             enabled: vec![logging_on; categories.len()],
         }
     }

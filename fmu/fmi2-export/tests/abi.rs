@@ -28,7 +28,7 @@ fn xml_is_valid_and_matches_the_declaration() {
     let d = description();
     let problems = d.check();
     assert!(problems.is_empty(), "{problems:?}");
-    let decl = Dahlquist::declaration();
+    let decl = Dahlquist::declaration().unwrap();
     assert_eq!(d.guid, decl.guid());
     assert_eq!(d.model_name, "Dahlquist");
     let g = &d.guid;
@@ -114,7 +114,9 @@ fn documentation_page_through_the_c_abi() {
     assert!(html.contains(Dahlquist::usage_html()));
     assert_eq!(
         html,
-        Dahlquist::declaration().documentation_html(Dahlquist::usage_html())
+        Dahlquist::declaration()
+            .unwrap()
+            .documentation_html(Dahlquist::usage_html())
     );
     assert_eq!(unsafe { fmi2rsDocumentation() }, p, "built once");
 }
@@ -292,7 +294,9 @@ fn si_units_are_declared_on_demand_and_can_be_overridden() {
 
 #[test]
 fn documentation_lists_every_variable_and_the_usage() {
-    let html = Dahlquist::declaration().documentation_html("<p id=\"usage\">Run it.</p>");
+    let html = Dahlquist::declaration()
+        .unwrap()
+        .documentation_html("<p id=\"usage\">Run it.</p>");
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.contains("<p id=\"usage\">Run it.</p>"));
     for v in &description().model_variables {
@@ -308,7 +312,7 @@ fn documentation_lists_every_variable_and_the_usage() {
         html.contains("fmi2DoStep(t<sub>k</sub>, h)"),
         "sampling semantics"
     );
-    assert!(html.contains(Dahlquist::declaration().guid()));
+    assert!(html.contains(Dahlquist::declaration().unwrap().guid()));
 }
 
 // ---- instantiation --------------------------------------------------------------------------

@@ -4,8 +4,6 @@
 #[path = "common/logger.rs"]
 mod logger;
 
-use std::sync::OnceLock;
-
 use fmi2_export::ffi::*;
 use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
@@ -15,13 +13,10 @@ use logger::{Env, callbacks};
 struct Broken;
 
 impl Model for Broken {
-    fn declaration() -> &'static Declaration<Self> {
-        static D: OnceLock<Declaration<Broken>> = OnceLock::new();
-        D.get_or_init(|| {
-            let mut b = DeclarationBuilder::<Broken>::new("Broken", "Broken");
-            b.real("x", |_| 0.0).output().start(1.0);
-            b.build().unwrap_or_else(|e| panic!("{e}"))
-        })
+    fn declaration() -> Result<Declaration<Self>, String> {
+        let mut b = DeclarationBuilder::<Broken>::new("Broken", "Broken");
+        b.real("x", |_| 0.0).output().start(1.0);
+        b.build()
     }
     fn new(_ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         Ok(Broken)
@@ -61,10 +56,10 @@ fn an_invalid_declaration_refuses_instantiation_with_the_reason() {
     };
     assert!(c.is_null());
     let r = env.expect(&[
-        "fmi2Instantiate: internal error",
+        "fmi2Instantiate: declaration of model 'Broken' is invalid",
         "variable 'x'",
         "must not have a start value",
     ]);
-    assert_eq!(r.status, Status::Fatal as i32);
+    assert_eq!(r.status, Status::Error as i32);
     assert!(env.bad_format.lock().unwrap().is_none());
 }

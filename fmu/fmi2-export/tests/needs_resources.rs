@@ -5,7 +5,6 @@ mod logger;
 
 use std::ffi::{CString, c_int};
 use std::path::Path;
-use std::sync::OnceLock;
 
 use fmi2_export::ffi::*;
 use fmi2_export::{
@@ -19,18 +18,15 @@ struct Needy {
 }
 
 impl Model for Needy {
-    fn declaration() -> &'static Declaration<Self> {
-        static D: OnceLock<Declaration<Needy>> = OnceLock::new();
-        D.get_or_init(|| {
-            let mut b = DeclarationBuilder::<Needy>::new("Needy", "Needy");
-            b.capabilities(Capabilities {
-                can_handle_variable_communication_step_size: false,
-                can_get_and_set_fmu_state: false,
-                can_serialize_fmu_state: false,
-            });
-            b.real("value", |m| m.value).output();
-            b.build().unwrap_or_else(|e| panic!("{e}"))
-        })
+    fn declaration() -> Result<Declaration<Self>, String> {
+        let mut b = DeclarationBuilder::<Needy>::new("Needy", "Needy");
+        b.capabilities(Capabilities {
+            can_handle_variable_communication_step_size: false,
+            can_get_and_set_fmu_state: false,
+            can_serialize_fmu_state: false,
+        });
+        b.real("value", |m| m.value).output();
+        b.build()
     }
     fn new(ctx: &InstanceContext<'_>) -> Result<Self, ModelError> {
         let dir = ctx.resource_dir.ok_or_else(|| {
@@ -67,7 +63,7 @@ impl Model for Needy {
 fmi2_export::export_fmu!(Needy);
 
 fn guid() -> CString {
-    CString::new(Needy::declaration().guid()).unwrap()
+    CString::new(Needy::declaration().unwrap().guid()).unwrap()
 }
 
 /// `file://` URI of a path, with the characters a path may contain percent-encoded.
@@ -157,7 +153,8 @@ fn resources_are_read_and_state_functions_are_refused() {
         assert_eq!(v, 7.0);
         fmi2FreeInstance(c);
     }
-    let xml = Needy::declaration().xml();
+    let decl = Needy::declaration().unwrap();
+    let xml = decl.xml();
     assert!(xml.contains("canGetAndSetFMUstate=\"false\""));
     assert!(xml.contains("canHandleVariableCommunicationStepSize=\"false\""));
     assert!(env.bad_format.lock().unwrap().is_none());

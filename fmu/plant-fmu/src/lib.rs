@@ -17,7 +17,6 @@ use quad_model::mixer::{mix, rotor_speeds};
 use quad_model::{Field, Fields, QuadParams, State, Wrench, field};
 use quad_plant::{Applied, Plant, Wind, WindKind, WindModel};
 use serde::{Deserialize, Serialize};
-use std::sync::OnceLock;
 
 /// Version of the model's own part of the FMU state.
 const STATE_VERSION: u32 = 2;
@@ -201,9 +200,8 @@ fn default_settings() -> Settings {
 }
 
 impl Model for Quadcopter {
-    fn declaration() -> &'static Declaration<Self> {
-        static D: OnceLock<Declaration<Quadcopter>> = OnceLock::new();
-        D.get_or_init(|| declaration().unwrap_or_else(|e| panic!("Quadcopter declaration: {e}")))
+    fn declaration() -> Result<Declaration<Self>, String> {
+        declaration().map_err(|e| format!("Quadcopter declaration: {e}"))
     }
 
     fn usage_html() -> &'static str {

@@ -2,7 +2,6 @@
 //! and knobs to make it refuse, fail, discard and panic.
 
 use std::f64::consts::PI;
-use std::sync::OnceLock;
 
 use fmi2_export::{
     BaseUnit, Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError,
@@ -193,9 +192,8 @@ fn build() -> Declaration<Dahlquist> {
 }
 
 impl Model for Dahlquist {
-    fn declaration() -> &'static Declaration<Self> {
-        static D: OnceLock<Declaration<Dahlquist>> = OnceLock::new();
-        D.get_or_init(build)
+    fn declaration() -> Result<Declaration<Self>, String> {
+        Ok(build())
     }
 
     fn usage_html() -> &'static str {
