@@ -29,6 +29,31 @@ pub enum FmuError {
         entry: String,
         why: &'static str,
     },
+    /// The FMU path names something other than a regular file (refused without reading it).
+    #[error("{fmu}: not an FMU file: it is {what}")]
+    NotAFile { fmu: String, what: &'static str },
+    /// The archive is beyond an extraction limit (`fmu::Limits`), or claims bytes it has not.
+    #[error("{fmu}: refusing the archive: {what}")]
+    TooLarge { fmu: String, what: String },
+    /// Two entries share bytes of the archive (a zip bomb inflating one entry many times).
+    #[error(
+        "{fmu}: refusing the archive: zip entries '{first}' and '{second}' overlap in the file (a zip bomb)"
+    )]
+    OverlappingEntries {
+        fmu: String,
+        first: String,
+        second: String,
+    },
+    /// The description breaks FMI 2.0 in a way that makes it ambiguous or unusable.
+    #[error(
+        "{fmu}: modelDescription.xml breaks FMI 2.0: {}{}",
+        problems.iter().take(5).cloned().collect::<Vec<_>>().join("; "),
+        if problems.len() > 5 { format!("; and {} more", problems.len() - 5) } else { String::new() }
+    )]
+    InvalidModelDescription { fmu: String, problems: Vec<String> },
+    /// An importer setting (an environment variable) that cannot be used.
+    #[error("importer setting: {what}")]
+    Config { what: String },
     #[error("{fmu}: no {file} in the archive")]
     MissingFile { fmu: String, file: String },
     #[error("{fmu}: modelDescription.xml: {source}")]

@@ -1,8 +1,10 @@
 //! Importing FMI 2.0 co-simulation FMUs through their C ABI, the way fmpy does (docs/fmi.md,
-//! "Importer side"): unzip into a private folder, parse `modelDescription.xml`, load
+//! "Importer side"): unzip what a run needs into a private folder (through a cache of extracted
+//! FMUs by content hash), parse and check `modelDescription.xml`, load
 //! `binaries/linux64/<modelIdentifier>.so`, resolve every fmi2 function, and drive instances
 //! through a safe API where every call returns a `Result` naming the FMU, the call and the time.
 
+mod cache;
 mod error;
 mod extract;
 mod instance;
@@ -18,8 +20,12 @@ use libloading::Library;
 use model_description::{ModelDescription, VarType};
 use tempfile::TempDir;
 
+pub use cache::default_dir as default_cache_dir;
 pub use error::FmuError;
-pub use extract::{file_uri, unsafe_entry_reason};
+pub use extract::{
+    DEFAULT_MAX_ENTRIES, DEFAULT_MAX_ENTRY_BYTES, DEFAULT_MAX_TOTAL_BYTES, FileEntry, Limits,
+    Manifest, file_uri, is_needed, unsafe_entry_reason,
+};
 pub use ffi::FMI2_SYMBOLS;
 pub use fmi2_sys as ffi;
 pub use fmi2_sys::Status;
@@ -85,59 +91,110 @@ pub(crate) struct FmuInner {
     pub(crate) fatal: AtomicBool,
     path: PathBuf,
     root: PathBuf,
+    warnings: Vec<String>,
     _dir: TempDir,
 }
 
+/// How [`Fmu::open_with`] extracts an FMU.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct OpenOptions {
+    pub limits: Limits,
+    /// The cache of extracted FMUs ([`default_cache_dir`]); `None`: extract every time.
+    pub cache: Option<PathBuf>,
+    /// Where the private folder is created; `None`: the system temporary directory.
+    pub parent: Option<PathBuf>,
+}
+
+impl OpenOptions {
+    /// What [`Fmu::open`] uses: the cache of [`default_cache_dir`] and the limits of
+    /// `FMI2_IMPORT_MAX_BYTES` and `FMI2_IMPORT_MAX_ENTRY_BYTES` (whole bytes), else the defaults.
+    pub fn from_env() -> Result<OpenOptions, FmuError> {
+        let bytes = |name: &'static str, default: u64| -> Result<u64, FmuError> {
+            match std::env::var(name) {
+                Err(std::env::VarError::NotPresent) => Ok(default),
+                Ok(v) => v.trim().parse::<u64>().map_err(|_| FmuError::Config {
+                    what: format!("{name}={v:?} is not a whole number of bytes"),
+                }),
+                Err(std::env::VarError::NotUnicode(v)) => Err(FmuError::Config {
+                    what: format!("{name}={v:?} is not a whole number of bytes"),
+                }),
+            }
+        };
+        Ok(OpenOptions {
+            limits: Limits {
+                max_total_bytes: bytes("FMI2_IMPORT_MAX_BYTES", DEFAULT_MAX_TOTAL_BYTES)?,
+                max_entry_bytes: bytes("FMI2_IMPORT_MAX_ENTRY_BYTES", DEFAULT_MAX_ENTRY_BYTES)?,
+                max_entries: DEFAULT_MAX_ENTRIES,
+            },
+            cache: cache::default_dir(),
+            parent: None,
+        })
+    }
+}
+
 impl Fmu {
-    /// Opens an FMU, extracting it into a private folder under the system temporary directory.
+    /// Opens an FMU, extracting it into a private folder under the system temporary directory
+    /// (through the cache; options from the environment: [`OpenOptions::from_env`]).
     pub fn open(path: &Path) -> Result<Fmu, FmuError> {
-        let fmu = path.display().to_string();
-        let dir = tempfile::Builder::new()
-            .prefix("fmu-")
-            .tempdir()
-            .map_err(|source| FmuError::Io {
-                fmu,
-                what: "cannot create a temporary folder".into(),
-                source,
-            })?;
-        Fmu::open_into(path, dir)
+        Fmu::open_with(path, &OpenOptions::from_env()?)
     }
 
     /// Like [`Fmu::open`], with the private folder created inside `parent`.
     pub fn open_in(path: &Path, parent: &Path) -> Result<Fmu, FmuError> {
-        let fmu = path.display().to_string();
-        let dir = tempfile::Builder::new()
-            .prefix("fmu-")
-            .tempdir_in(parent)
-            .map_err(|source| FmuError::Io {
-                fmu,
-                what: format!("cannot create a temporary folder in {}", parent.display()),
-                source,
-            })?;
-        Fmu::open_into(path, dir)
+        let opts = OpenOptions {
+            parent: Some(parent.to_path_buf()),
+            ..OpenOptions::from_env()?
+        };
+        Fmu::open_with(path, &opts)
     }
 
-    fn open_into(path: &Path, dir: TempDir) -> Result<Fmu, FmuError> {
+    /// Opens an FMU with explicit options. Extracts only what a run needs
+    /// ([`is_needed`]); refuses a path that is not a regular file at once (a FIFO is not
+    /// waited on), an archive beyond the limits or with overlapping entries, and a description
+    /// that breaks FMI 2.0 ([`FmuError::InvalidModelDescription`]); what FMI 2.0 breaks in a
+    /// way the importer can work around is in [`Fmu::warnings`].
+    pub fn open_with(path: &Path, opts: &OpenOptions) -> Result<Fmu, FmuError> {
+        let fmu = path.display().to_string();
+        let mut file = open_regular_file(&fmu, path)?;
+        let dir = match &opts.parent {
+            None => tempfile::Builder::new().prefix("fmu-").tempdir(),
+            Some(parent) => tempfile::Builder::new().prefix("fmu-").tempdir_in(parent),
+        }
+        .map_err(|source| FmuError::Io {
+            fmu: fmu.clone(),
+            what: match &opts.parent {
+                None => "cannot create a temporary folder".into(),
+                Some(p) => format!("cannot create a temporary folder in {}", p.display()),
+            },
+            source,
+        })?;
+        // The real path (no symlinks): it goes into the resource URI.
+        let root = dir.path().canonicalize().map_err(|source| FmuError::Io {
+            fmu: fmu.clone(),
+            what: format!("cannot resolve {}", dir.path().display()),
+            source,
+        })?;
+        let mut warnings = Vec::new();
+        match &opts.cache {
+            Some(cache) => {
+                extract_cached(&fmu, &mut file, cache, &root, &opts.limits, &mut warnings)?
+            }
+            None => extract_file(&fmu, &mut file, &root, &opts.limits)?,
+        };
+        Fmu::load(path, dir, root, warnings)
+    }
+
+    fn load(
+        path: &Path,
+        dir: TempDir,
+        root: PathBuf,
+        mut warnings: Vec<String>,
+    ) -> Result<Fmu, FmuError> {
         let fmu = path.display().to_string();
         let io = |what: String| {
             let fmu = fmu.clone();
             move |source| FmuError::Io { fmu, what, source }
         };
-
-        let file = std::fs::File::open(path).map_err(io("cannot open".into()))?;
-        let mut archive =
-            zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(|source| {
-                FmuError::Zip {
-                    fmu: fmu.clone(),
-                    source,
-                }
-            })?;
-        // The real path (no symlinks): it goes into the resource URI.
-        let root = dir
-            .path()
-            .canonicalize()
-            .map_err(io(format!("cannot resolve {}", dir.path().display())))?;
-        extract::extract(&fmu, &mut archive, &root)?;
 
         let xml_path = root.join("modelDescription.xml");
         if !xml_path.is_file() {
@@ -148,33 +205,17 @@ impl Fmu {
         }
         let xml = std::fs::read_to_string(&xml_path)
             .map_err(io("cannot read modelDescription.xml".into()))?;
-        let description =
-            ModelDescription::from_xml(&xml).map_err(|source| FmuError::ModelDescription {
-                fmu: fmu.clone(),
-                source,
-            })?;
+        let (description, md_warnings) = read_model_description(&fmu, &xml)?;
+        warnings.extend(md_warnings);
+        let id = description
+            .co_simulation
+            .as_ref()
+            .map(|cs| cs.model_identifier.clone())
+            .unwrap_or_default();
         let unsupported = |why: String| FmuError::Unsupported {
             fmu: fmu.clone(),
             why,
         };
-        if description.fmi_version != "2.0" {
-            return Err(unsupported(format!(
-                "fmiVersion is \"{}\", this importer reads \"2.0\"",
-                description.fmi_version
-            )));
-        }
-        let Some(cs) = &description.co_simulation else {
-            return Err(unsupported(
-                "no <CoSimulation> element: not a co-simulation FMU".into(),
-            ));
-        };
-        let id = cs.model_identifier.as_str();
-        // The identifier becomes a file name: it must not name another folder.
-        if id.is_empty() || id.contains(['/', '\\', '\0']) || id == "." || id == ".." {
-            return Err(unsupported(format!(
-                "CoSimulation modelIdentifier \"{id}\" is not a valid file name"
-            )));
-        }
         let guid = CString::new(description.guid.as_str())
             .map_err(|_| unsupported("guid contains a NUL byte".into()))?;
 
@@ -231,6 +272,7 @@ impl Fmu {
                 fatal: AtomicBool::new(false),
                 path: path.to_path_buf(),
                 root,
+                warnings,
                 _dir: dir,
             }),
         })
@@ -251,9 +293,16 @@ impl Fmu {
         &self.inner.path
     }
 
-    /// The folder the archive was extracted into (removed when the last user is dropped).
+    /// The private folder the archive was extracted into (removed when the last user is
+    /// dropped; the cache keeps its own copy).
     pub fn extracted_dir(&self) -> &Path {
         &self.inner.root
+    }
+
+    /// What the description breaks of FMI 2.0 in a way the importer works around, and notes of
+    /// the extraction (a cache that could not be used), one line each; `main` prints them.
+    pub fn warnings(&self) -> &[String] {
+        &self.inner.warnings
     }
 
     /// The `fmuResourceLocation` passed to `fmi2Instantiate`.
@@ -327,6 +376,212 @@ impl FmuInner {
         }
         Ok(vr)
     }
+}
+
+/// The importer's reading of a `modelDescription.xml` (of the FMU named `fmu` in errors): parse,
+/// refuse what this importer cannot run (another fmiVersion, no `<CoSimulation>`, a
+/// modelIdentifier that is no file name) and what breaks FMI 2.0 in a way that makes the
+/// description ambiguous or unusable ([`model_description::Severity::Error`]). `Ok` has the
+/// description and the warnings, one line each.
+pub fn read_model_description(
+    fmu: &str,
+    xml: &str,
+) -> Result<(ModelDescription, Vec<String>), FmuError> {
+    let description =
+        ModelDescription::from_xml(xml).map_err(|source| FmuError::ModelDescription {
+            fmu: fmu.to_string(),
+            source,
+        })?;
+    let unsupported = |why: String| FmuError::Unsupported {
+        fmu: fmu.to_string(),
+        why,
+    };
+    if description.fmi_version != "2.0" {
+        return Err(unsupported(format!(
+            "fmiVersion is \"{}\", this importer reads \"2.0\"",
+            description.fmi_version
+        )));
+    }
+    let Some(cs) = &description.co_simulation else {
+        return Err(unsupported(
+            "no <CoSimulation> element: not a co-simulation FMU".into(),
+        ));
+    };
+    let id = cs.model_identifier.as_str();
+    // The identifier becomes a file name: it must not name another folder.
+    if id.is_empty() || id.contains(['/', '\\', '\0']) || id == "." || id == ".." {
+        return Err(unsupported(format!(
+            "CoSimulation modelIdentifier \"{id}\" is not a valid file name"
+        )));
+    }
+    // The FMI rules (docs/fmi.md 14.3).
+    let (errors, warned): (Vec<_>, Vec<_>) =
+        description.check().into_iter().partition(|p| p.is_error());
+    if !errors.is_empty() {
+        return Err(FmuError::InvalidModelDescription {
+            fmu: fmu.to_string(),
+            problems: errors.into_iter().map(|p| p.message).collect(),
+        });
+    }
+    let warnings = warned
+        .into_iter()
+        .map(|p| format!("modelDescription.xml: {}", p.message))
+        .collect();
+    Ok((description, warnings))
+}
+
+/// Opens `path` for reading without waiting (a FIFO would block an ordinary open until a writer
+/// comes) and refuses anything but a regular file.
+fn open_regular_file(fmu: &str, path: &Path) -> Result<std::fs::File, FmuError> {
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|source| FmuError::Io {
+            fmu: fmu.to_string(),
+            what: "cannot open".into(),
+            source,
+        })?;
+    let meta = file.metadata().map_err(|source| FmuError::Io {
+        fmu: fmu.to_string(),
+        what: "cannot read the file's metadata".into(),
+        source,
+    })?;
+    let t = meta.file_type();
+    let what = if t.is_file() {
+        return Ok(file);
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_socket() {
+        "a socket"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else {
+        "not a regular file"
+    };
+    Err(FmuError::NotAFile {
+        fmu: fmu.to_string(),
+        what,
+    })
+}
+
+/// Length and modification time: an archive that changes while it is read must not be cached
+/// under the hash of its old content.
+fn identity(file: &std::fs::File) -> Option<(u64, std::time::SystemTime)> {
+    let m = file.metadata().ok()?;
+    Some((m.len(), m.modified().ok()?))
+}
+
+/// Extracts the needed entries of the archive in `file` into `root`.
+fn extract_file(
+    fmu: &str,
+    file: &mut std::fs::File,
+    root: &Path,
+    limits: &Limits,
+) -> Result<Manifest, FmuError> {
+    use std::io::Seek;
+    let io = |what: &str, source| FmuError::Io {
+        fmu: fmu.to_string(),
+        what: what.to_string(),
+        source,
+    };
+    let len = file
+        .seek(std::io::SeekFrom::End(0))
+        .map_err(|e| io("cannot read", e))?;
+    file.rewind().map_err(|e| io("cannot read", e))?;
+    let mut archive =
+        zip::ZipArchive::new(std::io::BufReader::new(&mut *file)).map_err(|source| {
+            FmuError::Zip {
+                fmu: fmu.to_string(),
+                source,
+            }
+        })?;
+    extract::extract(fmu, &mut archive, len, root, limits)
+}
+
+/// Extracts through the cache: a hit is copied (and verified) into `root`; a miss is extracted
+/// into the cache, published, then copied. A cache that cannot be used costs a warning, never
+/// the run: the archive is then extracted straight into `root`.
+fn extract_cached(
+    fmu: &str,
+    file: &mut std::fs::File,
+    cache_dir: &Path,
+    root: &Path,
+    limits: &Limits,
+    warnings: &mut Vec<String>,
+) -> Result<Manifest, FmuError> {
+    use std::io::Seek;
+    let before = identity(file);
+    let hash = cache::content_hash(file).map_err(|source| FmuError::Io {
+        fmu: fmu.to_string(),
+        what: "cannot read".into(),
+        source,
+    })?;
+    let mut note = |why: String| {
+        warnings.push(format!(
+            "extraction cache {} not used: {why}",
+            cache_dir.display()
+        ))
+    };
+    match cache::copy_out(cache_dir, &hash, root) {
+        Ok(m) => return Ok(m),
+        Err(cache::Miss::Unusable(why)) => {
+            note(why);
+            clear_dir(fmu, root)?;
+            return extract_file(fmu, file, root, limits);
+        }
+        Err(cache::Miss::Absent) => clear_dir(fmu, root)?,
+    }
+    let staged = match cache::staging(cache_dir) {
+        Ok(s) => s,
+        Err(miss) => {
+            note(miss.to_string());
+            return extract_file(fmu, file, root, limits);
+        }
+    };
+    file.rewind().map_err(|source| FmuError::Io {
+        fmu: fmu.to_string(),
+        what: "cannot read".into(),
+        source,
+    })?;
+    // A refused archive fails here; dropping `staged` removes what it wrote.
+    let manifest = extract_file(fmu, file, staged.path(), limits)?;
+    if identity(file) != before || before.is_none() {
+        note("the archive changed while it was read".into());
+        drop(staged);
+        clear_dir(fmu, root)?;
+        return extract_file(fmu, file, root, limits);
+    }
+    let published = cache::publish(cache_dir, &hash, staged, &manifest);
+    match published.and_then(|()| cache::copy_out(cache_dir, &hash, root)) {
+        Ok(m) => Ok(m),
+        Err(miss) => {
+            note(miss.to_string());
+            clear_dir(fmu, root)?;
+            extract_file(fmu, file, root, limits)
+        }
+    }
+}
+
+/// Empties `dir` (what a failed copy left), keeping the folder.
+fn clear_dir(fmu: &str, dir: &Path) -> Result<(), FmuError> {
+    let io = |source| FmuError::Io {
+        fmu: fmu.to_string(),
+        what: format!("cannot empty {}", dir.display()),
+        source,
+    };
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let p = e.map_err(io)?.path();
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p).map_err(io)?;
+        } else {
+            std::fs::remove_file(&p).map_err(io)?;
+        }
+    }
+    Ok(())
 }
 
 fn check_platform(
