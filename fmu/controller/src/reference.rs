@@ -750,11 +750,36 @@ pub fn flat_thrust_angles(
     psi: f64,
     d_hat: [f64; 3],
 ) -> (f64, f64, f64) {
-    let (t, phi, theta) = flat_jets(model, vel, acc, [0.0; 3], [0.0; 3], psi, d_hat);
-    if t.v == 0.0 {
+    flat_thrust_angles_sc(model, acc, vel, psi.sin_cos(), d_hat)
+}
+
+/// [`flat_thrust_angles`] with `(sin psi, cos psi)` given (the attitude layer reuses them). The
+/// value parts of [`flat_jets`] at zero jerk and snap, operation for operation, so the two agree
+/// bitwise; without the derivative parts it costs about a third (issue: performance).
+pub fn flat_thrust_angles_sc(
+    model: &QuadParams,
+    acc: [f64; 3],
+    vel: [f64; 3],
+    (sp, cp): (f64, f64),
+    d_hat: [f64; 3],
+) -> (f64, f64, f64) {
+    let k = 0.5 * model.rho * model.cd;
+    let inv_m = 1.0 / model.m;
+    let a: [f64; 3] = std::array::from_fn(|i| {
+        let gravity = if i == 2 { model.g } else { 0.0 };
+        let drag = -(k * model.area[i]) * vel[i].abs() * vel[i];
+        acc[i] + (gravity - d_hat[i]) - drag * inv_m
+    });
+    let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let t = norm * model.m;
+    if t == 0.0 {
         return (0.0, 0.0, 0.0);
     }
-    (t.v, phi.v, theta.v)
+    let r = 1.0 / norm;
+    let zb = a.map(|ai| ai * r);
+    let phi = (zb[0] * sp - zb[1] * cp).clamp(-1.0, 1.0).asin();
+    let theta = (zb[0] * cp + zb[1] * sp).atan2(zb[2]);
+    (t, phi, theta)
 }
 
 /// What a reference needs of a set of bounds (docs/design.md §4: "report what the reference needs of the

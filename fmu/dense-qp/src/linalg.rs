@@ -6,8 +6,10 @@
 
 /// Cholesky factor of the symmetric matrix `h` (row-major `n x n`, only the lower triangle is
 /// read): writes the upper-triangular `u` (row-major, lower triangle zeroed) with `h = u'u`
-/// (so `u` is `L'` for the lower factor `L`). Right-looking: every update is a contiguous
-/// row `axpy`.
+/// (so `u` is `L'` for the lower factor `L`). Dot-product (Cholesky-Crout) form: `L` is built
+/// row by row in the lower triangle of `u`, where each entry is one contiguous `dot` of two row
+/// prefixes (it vectorises; the right-looking form's strided row updates cost about twice the
+/// time at the MPC's sizes), then transposed into place.
 ///
 /// Returns `false` when a pivot is not positive or is below `rel_pivot * max(diag(h))` (the
 /// matrix is not numerically positive definite) or not finite.
@@ -21,30 +23,24 @@ pub(crate) fn cholesky_upper(n: usize, h: &[f64], u: &mut [f64], rel_pivot: f64)
     }
     let floor = rel_pivot * dmax;
     for i in 0..n {
-        u[i * n..i * n + i].fill(0.0);
-        for j in i..n {
-            u[i * n + j] = h[j * n + i];
+        let (done, rest) = u.split_at_mut(i * n);
+        let row_i = &mut rest[..n];
+        for j in 0..i {
+            let row_j = &done[j * n..j * n + j + 1];
+            let s = h[i * n + j] - dot(&row_i[..j], &row_j[..j]);
+            row_i[j] = s / row_j[j];
         }
-    }
-    for k in 0..n {
-        let d = u[k * n + k];
+        let d = h[i * n + i] - dot(&row_i[..i], &row_i[..i]);
         if d.is_nan() || d <= floor || !d.is_finite() {
             return false;
         }
-        let ukk = d.sqrt();
-        let inv = 1.0 / ukk;
-        u[k * n + k] = ukk;
-        for v in &mut u[k * n + k + 1..(k + 1) * n] {
-            *v *= inv;
-        }
-        let (head, tail) = u.split_at_mut((k + 1) * n);
-        let rowk = &head[k * n..];
-        for i in k + 1..n {
-            let f = rowk[i];
-            if f != 0.0 {
-                let ri = &mut tail[(i - k - 1) * n + i..(i - k) * n];
-                axpy(-f, &rowk[i..n], ri);
-            }
+        row_i[i] = d.sqrt();
+        row_i[i + 1..].fill(0.0);
+    }
+    for i in 0..n {
+        for j in 0..i {
+            u[j * n + i] = u[i * n + j];
+            u[i * n + j] = 0.0;
         }
     }
     true

@@ -24,9 +24,10 @@
 
 use super::qp::{FastRow, Qp, dense_upper, upper_index};
 use crate::controller::{ControllerError, LayerStats, SolveStatus};
-use crate::reference::{RefSample, flat_thrust_angles};
+use crate::reference::{RefSample, flat_thrust_angles_sc};
 use crate::tuning::{AttitudeTuning, QpSolver};
 use quad_model::QuadParams;
+#[cfg(test)]
 use quad_model::kinematics::r_e3;
 
 /// Per-axis ZOH coefficients of one step: `p+ = p + a01 v + b0 w`, `v+ = a11 v + b1 w`.
@@ -62,15 +63,24 @@ impl AxisStep {
 }
 
 /// `d/du [(T/m) R e3]` at `u = [T, phi, theta]` and yaw `psi`, rows = inertial axes.
+#[cfg(test)]
 fn input_jacobian(m: f64, u: [f64; 3], psi: f64) -> [[f64; 3]; 3] {
+    input_jacobian_sc(m, u, psi.sin_cos()).0
+}
+
+/// [`input_jacobian`] from `(sin psi, cos psi)`, with `R e3` (the same as `r_e3`, operation for
+/// operation), so the linearisation takes each sine and cosine once.
+fn input_jacobian_sc(m: f64, u: [f64; 3], (sp, cp): (f64, f64)) -> ([[f64; 3]; 3], [f64; 3]) {
     let (sf, cf) = u[1].sin_cos();
     let (st, ct) = u[2].sin_cos();
-    let (sp, cp) = psi.sin_cos();
     let t = u[0] / m;
-    let r = r_e3([u[1], u[2], psi]);
+    let r = [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct];
     let dphi = [-sf * st * cp + cf * sp, -sf * st * sp - cf * cp, -sf * ct];
     let dtheta = [cf * ct * cp, cf * ct * sp, -cf * st];
-    std::array::from_fn(|i| [r[i] / m, t * dphi[i], t * dtheta[i]])
+    (
+        std::array::from_fn(|i| [r[i] / m, t * dphi[i], t * dtheta[i]]),
+        r,
+    )
 }
 
 pub struct AttitudeMpc {
@@ -88,7 +98,7 @@ pub struct AttitudeMpc {
     efree: Vec<[f64; 6]>,
     /// Per axis: `H_w(r, q)` for `r <= q` (row-major `Np x Np`), the gradient in `w`, and the
     /// running column `g_{q+1, r}` of the condensation.
-    hw: [Vec<f64>; 3],
+    hw: Vec<[f64; 3]>,
     gw: [Vec<f64>; 3],
     gcol: Vec<[f64; 2]>,
     hq: Vec<[f64; 2]>,
@@ -98,11 +108,14 @@ pub struct AttitudeMpc {
     /// of its two neighbouring knots, `seg[s] = (b, w)`: `z_s = (1 - w) zeta_b + w zeta_{b+1}`.
     knots: Vec<usize>,
     seg: Vec<(usize, f64)>,
-    /// The full (unblocked) condensed problem in `z` (dense `3Np x 3Np`, both triangles), its
-    /// gradient, and `P_z M` (`3Np x 3K`), before the reduction `P = M' P_z M`, `q = M' q_z`.
-    pz: Vec<f64>,
+    /// The same map as `seg`, as the (at most two) knots each step spreads onto with weights.
+    spread: Vec<Spread>,
+    /// The gradient in `z` before the reduction `q = M' q_z`.
     qz: Vec<f64>,
-    pm: Vec<f64>,
+    /// `M' D M` (dense `3K x 3K`) of the constant input-weight part `D` of the Hessian
+    /// (`Qu`, `Qdu`), and the accumulator of the state part (`prepare`).
+    p_const: Vec<f64>,
+    p_acc: Vec<f64>,
     /// The plan `u_s` (absolute), `s = 0..Np-1`; after a failed solve, the shifted previous one.
     plan: Vec<[f64; 3]>,
     /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
@@ -174,6 +187,8 @@ impl AttitudeMpc {
         }
         let a = super::qp::csc_from_dense(m, nv, &dense);
         let hover = [model.hover_thrust(), 0.0, 0.0];
+        let spread = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
+        let p_const = input_weight_hessian(tun, &seg, nv);
         let mut me = Self {
             n,
             dt,
@@ -195,16 +210,17 @@ impl AttitudeMpc {
             steps: vec![[AxisStep::default(); 3]; n],
             wfree: vec![[0.0; 3]; n],
             efree: vec![[0.0; 6]; n + 1],
-            hw: std::array::from_fn(|_| vec![0.0; n * n]),
+            hw: vec![[0.0; 3]; n * n],
             gw: std::array::from_fn(|_| vec![0.0; n]),
             gcol: vec![[0.0; 2]; n],
             hq: vec![[0.0; 2]; n],
             svec: vec![[0.0; 3]; n + 1],
             knots,
             seg,
-            pz: vec![0.0; nz * nz],
+            spread,
             qz: vec![0.0; nz],
-            pm: vec![0.0; nz * nv],
+            p_const,
+            p_acc: vec![0.0; nv * nv],
             plan: vec![hover; n],
             u_prev: hover,
         };
@@ -261,14 +277,15 @@ impl AttitudeMpc {
             let psi = psi_meas + (r.eta[2] - psi0_ref);
             // Input reference through the flat map of a_ref - d_hat (docs/design.md §9: the target
             // correction is what makes the estimate useful); d_hat = 0 gives the flat input.
+            let sc = psi.sin_cos();
             let (t_ref, phi_ref, theta_ref) =
-                flat_thrust_angles(&self.model, r.acc, r.vel, psi, d_hat);
+                flat_thrust_angles_sc(&self.model, r.acc, r.vel, sc, d_hat);
             let u = [t_ref, phi_ref, theta_ref];
             self.uref[s] = u;
-            self.bc[s] = input_jacobian(mass, u, psi);
+            let (bc, re3) = input_jacobian_sc(mass, u, sc);
+            self.bc[s] = bc;
             let slope = self.model.drag_jacobian(r.vel);
             let drag = self.model.drag_force(r.vel);
-            let re3 = r_e3([u[1], u[2], psi]);
             for i in 0..3 {
                 let d_i = slope[i] / mass;
                 let f_i = t_ref / mass * re3[i] - if i == 2 { g } else { 0.0 }
@@ -337,7 +354,7 @@ impl AttitudeMpc {
                 let s = self.svec[q + 1];
                 self.hq[q] = [s[0] * b.b0 + s[1] * b.b1, s[1] * b.b0 + s[2] * b.b1];
             }
-            let hw = &mut self.hw[ax];
+            let hw = &mut self.hw;
             for q in 0..n {
                 let st = self.steps[q][ax];
                 // Advance the column: g_{q+1,r} = A_q g_{q,r} for r < q, g_{q+1,q} = b_q.
@@ -349,36 +366,13 @@ impl AttitudeMpc {
                 let h = self.hq[q];
                 for r in 0..=q {
                     let gv = self.gcol[r];
-                    hw[r * n + q] = gv[0] * h[0] + gv[1] * h[1];
+                    hw[r * n + q][ax] = gv[0] * h[0] + gv[1] * h[1];
                 }
             }
         }
-        // Assemble P (upper triangle, column j = 3q + c2, rows i = 3r + c1 <= j).
-        let qu = self.tun.qu;
-        let qdu = self.tun.qdu;
-        for q in 0..n {
-            for c2 in 0..3 {
-                let j = 3 * q + c2;
-                for r in 0..=q {
-                    let c1_end = if r == q { c2 + 1 } else { 3 };
-                    for c1 in 0..c1_end {
-                        let mut v = 0.0;
-                        for ax in 0..3 {
-                            v += self.hw[ax][r * n + q] * self.bc[r][ax][c1] * self.bc[q][ax][c2];
-                        }
-                        if r == q && c1 == c2 {
-                            v += qu[c2] + if q + 1 < n { 2.0 * qdu[c2] } else { qdu[c2] };
-                        } else if r + 1 == q && c1 == c2 {
-                            v -= qdu[c2];
-                        }
-                        let i = 3 * r + c1;
-                        self.pz[i * 3 * n + j] = v;
-                        self.pz[j * 3 * n + i] = v;
-                    }
-                }
-            }
-        }
+        self.assemble_hessian();
         // q and b.
+        let qdu = self.tun.qdu;
         let umin = [self.tun.t_min, -self.tun.angle_max, -self.tun.angle_max];
         let umax = [self.tun.t_max, self.tun.angle_max, self.tun.angle_max];
         let du = [self.tun.dt_max, self.tun.dangle_max, self.tun.dangle_max];
@@ -411,45 +405,65 @@ impl AttitudeMpc {
         self.reduce();
     }
 
-    /// `P = M' P_z M`, `q = M' q_z` (upper triangle of `P` into the solver's pattern).
-    fn reduce(&mut self) {
-        let nz = 3 * self.n;
+    /// `P = M' P_z M` straight into the knot variables, without forming `P_z` (`3Np x 3Np`):
+    /// for each pair of horizon steps `r <= q` the `3 x 3` block
+    /// `B = sum_ax H_w,ax(r, q) b_r,ax b_q,ax'` (`b_s,ax` the input row of axis `ax`, `bc`) is
+    /// spread onto the knots of `r` and `q` with their interpolation weights. Pairs `r < q` and
+    /// half of each `r = q` block go into `p_acc`, so `P = p_acc + p_acc' + M' D M`. Same
+    /// figures as forming `P_z` (to rounding), at about a third of the time (issue: performance).
+    fn assemble_hessian(&mut self) {
+        let n = self.n;
         let nv = 3 * self.knots.len();
-        if nv == nz {
-            for j in 0..nz {
-                for i in 0..=j {
-                    self.qp.p[upper_index(i, j)] = self.pz[i * nz + j];
+        let acc = &mut self.p_acc[..];
+        acc.fill(0.0);
+        let hw = &self.hw[..];
+        let bc = &self.bc[..];
+        let spread = &self.spread[..];
+        for r in 0..n {
+            let br = bc[r];
+            let sr = spread[r];
+            for q in r..n {
+                let h = hw[r * n + q];
+                let bq = bc[q];
+                let mut blk = [[0.0; 3]; 3];
+                for ax in 0..3 {
+                    let hr = [h[ax] * br[ax][0], h[ax] * br[ax][1], h[ax] * br[ax][2]];
+                    for (row, &hc) in blk.iter_mut().zip(&hr) {
+                        for (v, &b) in row.iter_mut().zip(&bq[ax]) {
+                            *v += hc * b;
+                        }
+                    }
                 }
-            }
-            self.qp.q.copy_from_slice(&self.qz);
-            return;
-        }
-        self.pm.fill(0.0);
-        for i in 0..nz {
-            for (st, &(b, w)) in self.seg.iter().enumerate() {
-                for c in 0..3 {
-                    let v = self.pz[i * nz + 3 * st + c];
-                    self.pm[i * nv + 3 * b + c] += (1.0 - w) * v;
-                    if w != 0.0 {
-                        self.pm[i * nv + 3 * (b + 1) + c] += w * v;
+                let half = if r == q { 0.5 } else { 1.0 };
+                let sq = spread[q];
+                for (&kr, &wr) in sr.knots[..sr.len].iter().zip(&sr.weights) {
+                    for (&kq, &wq) in sq.knots[..sq.len].iter().zip(&sq.weights) {
+                        let w = half * wr * wq;
+                        for (c1, row) in blk.iter().enumerate() {
+                            let at = (3 * kr + c1) * nv + 3 * kq;
+                            for (a, &v) in acc[at..at + 3].iter_mut().zip(row) {
+                                *a += w * v;
+                            }
+                        }
                     }
                 }
             }
         }
-        self.qp.p.fill(0.0);
+        for j in 0..nv {
+            for i in 0..=j {
+                self.qp.p[upper_index(i, j)] =
+                    acc[i * nv + j] + acc[j * nv + i] + self.p_const[i * nv + j];
+            }
+        }
+    }
+
+    /// `q = M' q_z`.
+    fn reduce(&mut self) {
         self.qp.q.fill(0.0);
-        for (st, &(b, w)) in self.seg.iter().enumerate() {
-            for c1 in 0..3 {
-                let zi = 3 * st + c1;
-                for (bb, wb) in [(b, 1.0 - w), (b + 1, w)] {
-                    if wb == 0.0 {
-                        continue;
-                    }
-                    let ki = 3 * bb + c1;
-                    self.qp.q[ki] += wb * self.qz[zi];
-                    for kj in ki..nv {
-                        self.qp.p[upper_index(ki, kj)] += wb * self.pm[zi * nv + kj];
-                    }
+        for (s, sp) in self.spread.iter().enumerate() {
+            for (&k, &w) in sp.knots[..sp.len].iter().zip(&sp.weights) {
+                for c in 0..3 {
+                    self.qp.q[3 * k + c] += w * self.qz[3 * s + c];
                 }
             }
         }
@@ -591,6 +605,64 @@ fn knot_steps(n: usize) -> Vec<usize> {
     k
 }
 
+/// The knots (one or two) a horizon step's input deviation interpolates, with their weights.
+#[derive(Clone, Copy, Debug)]
+struct Spread {
+    knots: [usize; 2],
+    weights: [f64; 2],
+    len: usize,
+}
+
+impl Spread {
+    fn new(b: usize, w: f64) -> Self {
+        if w == 0.0 {
+            Self {
+                knots: [b, b],
+                weights: [1.0, 0.0],
+                len: 1,
+            }
+        } else {
+            Self {
+                knots: [b, b + 1],
+                weights: [1.0 - w, w],
+                len: 2,
+            }
+        }
+    }
+}
+
+/// `M' D M` (dense `nv x nv`, both triangles) of the input weights of eq. 7-9:
+/// `sum_s |z_s|^2_Qu + |z_s - z_{s-1}|^2_Qdu` (the `s = 0` rate term's `u_{-1}` part is in `q`).
+fn input_weight_hessian(tun: &AttitudeTuning, seg: &[(usize, f64)], nv: usize) -> Vec<f64> {
+    let n = seg.len();
+    let (qu, qdu) = (tun.qu, tun.qdu);
+    let spread: Vec<Spread> = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
+    let mut p = vec![0.0; nv * nv];
+    let mut add = |s1: usize, s2: usize, c: usize, v: f64| {
+        let (a, b) = (spread[s1], spread[s2]);
+        for (&k1, &w1) in a.knots[..a.len].iter().zip(&a.weights) {
+            for (&k2, &w2) in b.knots[..b.len].iter().zip(&b.weights) {
+                p[(3 * k1 + c) * nv + 3 * k2 + c] += w1 * w2 * v;
+            }
+        }
+    };
+    for s in 0..n {
+        for c in 0..3 {
+            add(
+                s,
+                s,
+                c,
+                qu[c] + if s + 1 < n { 2.0 * qdu[c] } else { qdu[c] },
+            );
+            if s + 1 < n {
+                add(s, s + 1, c, -qdu[c]);
+                add(s + 1, s, c, -qdu[c]);
+            }
+        }
+    }
+    p
+}
+
 fn identity_upper(n: usize) -> Vec<f64> {
     let mut v = vec![0.0; n * (n + 1) / 2];
     for j in 0..n {
@@ -690,62 +762,43 @@ mod tests {
             j
         };
         let nv = 3 * n;
-        let p_full = |i: usize, j: usize| mpc.pz[i * nv + j];
         let j0 = cost(&vec![0.0; nv]);
+        // The blocked problem is the restriction z = M zeta of the full one: its cost is the
+        // simulated cost of the interpolated inputs, for a few knot deviations.
+        let nk = 3 * mpc.knots.len();
+        assert!(nk < nv, "Np = {n} is blocked");
         for trial in 0..3 {
-            let z: Vec<f64> = (0..nv)
+            let zeta: Vec<f64> = (0..nk)
                 .map(|k| {
-                    0.01 * ((k * 7 + trial * 13) as f64).sin() * if k % 3 == 0 { 10.0 } else { 1.0 }
+                    0.02 * ((5 * k + 1 + 7 * trial) as f64).cos()
+                        * if k % 3 == 0 { 10.0 } else { 1.0 }
                 })
                 .collect();
-            let mut quad = 0.0;
-            for i in 0..nv {
-                for j in 0..nv {
-                    quad += z[i] * p_full(i, j) * z[j];
+            let z: Vec<f64> = (0..nv)
+                .map(|i| {
+                    let (b, w) = mpc.seg[i / 3];
+                    let c = i % 3;
+                    (1.0 - w) * zeta[3 * b + c]
+                        + if w != 0.0 {
+                            w * zeta[3 * (b + 1) + c]
+                        } else {
+                            0.0
+                        }
+                })
+                .collect();
+            let mut blocked = 0.0;
+            for i in 0..nk {
+                for j in 0..nk {
+                    blocked += zeta[i] * mpc.qp.p[upper_index(i.min(j), i.max(j))] * zeta[j];
                 }
-                quad += 2.0 * mpc.qz[i] * z[i];
+                blocked += 2.0 * mpc.qp.q[i] * zeta[i];
             }
             let direct = cost(&z) - j0;
             assert!(
-                (quad - direct).abs() <= 1e-9 * direct.abs().max(1.0),
-                "trial {trial}: condensed {quad} vs simulated {direct}"
+                (blocked - direct).abs() <= 1e-9 * direct.abs().max(1.0),
+                "trial {trial}: condensed {blocked} vs simulated {direct}"
             );
         }
-        // The blocked problem is the restriction z = M zeta of the full one.
-        let nk = 3 * mpc.knots.len();
-        assert!(nk < nv, "Np = {n} is blocked");
-        let zeta: Vec<f64> = (0..nk).map(|k| 0.02 * ((5 * k + 1) as f64).cos()).collect();
-        let z: Vec<f64> = (0..nv)
-            .map(|i| {
-                let (b, w) = mpc.seg[i / 3];
-                let c = i % 3;
-                (1.0 - w) * zeta[3 * b + c]
-                    + if w != 0.0 {
-                        w * zeta[3 * (b + 1) + c]
-                    } else {
-                        0.0
-                    }
-            })
-            .collect();
-        let mut full = 0.0;
-        for i in 0..nv {
-            for j in 0..nv {
-                full += z[i] * p_full(i, j) * z[j];
-            }
-            full += 2.0 * mpc.qz[i] * z[i];
-        }
-        let mut blocked = 0.0;
-        for i in 0..nk {
-            for j in 0..nk {
-                blocked += zeta[i] * mpc.qp.p[upper_index(i.min(j), i.max(j))] * zeta[j];
-            }
-            blocked += 2.0 * mpc.qp.q[i] * zeta[i];
-        }
-        assert!(
-            (full - blocked).abs() <= 1e-9 * full.abs().max(1.0),
-            "blocked {blocked} vs full {full}"
-        );
-        assert!((full - (cost(&z) - j0)).abs() <= 1e-9 * full.abs().max(1.0));
     }
 
     /// A failed solve (non-finite measurement) keeps the shifted previous plan, reports

@@ -617,3 +617,24 @@ fn print_bound_reports() {
         );
     }
 }
+
+/// The value-only flat map the attitude layer uses is the value part of the jet map, bit for
+/// bit, over velocities of both signs (the drag law's branch), yaw, and a disturbance.
+#[test]
+fn value_only_flat_map_equals_the_jets_bitwise() {
+    let model = model();
+    for k in 0..500 {
+        let f = |a: usize, s: f64| (((k * 37 + a * 11) % 97) as f64 / 48.5 - 1.0) * s;
+        let acc = [f(0, 3.0), f(1, 3.0), f(2, 5.0)];
+        let vel = [f(3, 4.0), f(4, 4.0), f(5, 2.0)];
+        let psi = f(6, 3.0);
+        let d_hat = [f(7, 0.5), f(8, 0.5), f(9, 0.5)];
+        let (t, phi, theta) = flat_jets(&model, vel, acc, [0.0; 3], [0.0; 3], psi, d_hat);
+        let v = flat_thrust_angles(&model, acc, vel, psi, d_hat);
+        assert_eq!(
+            (t.v.to_bits(), phi.v.to_bits(), theta.v.to_bits()),
+            (v.0.to_bits(), v.1.to_bits(), v.2.to_bits()),
+            "case {k}"
+        );
+    }
+}
