@@ -27,7 +27,8 @@ use std::path::Path;
 
 use model_description::{Causality, ModelDescription, VarType, Variability};
 
-use crate::fmu::{FmuError, Instance, Value};
+use crate::fmu::{FmuError, Value};
+use crate::isolate::Driver;
 use crate::master::typed_value;
 use crate::system::Literal;
 
@@ -394,9 +395,9 @@ impl BoundInput {
 
     /// Sets every signal's value at `time`; `after_event`: at a step of a signal, the value
     /// after it (fmpy passes false in initialization mode, true before each step).
-    pub(crate) fn apply(
+    pub(crate) fn apply<D: Driver + ?Sized>(
         &mut self,
-        inst: &mut Instance,
+        inst: &mut D,
         time: f64,
         after_event: bool,
     ) -> Result<(), FmuError> {

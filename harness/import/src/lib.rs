@@ -7,6 +7,7 @@
 
 pub mod fmu;
 pub mod input;
+pub mod isolate;
 pub mod master;
 pub mod simulate;
 pub mod system;

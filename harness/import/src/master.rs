@@ -37,9 +37,10 @@ use model_description::{
     VariableKind,
 };
 
-use crate::fmu::{Fmu, FmuError, Instance, StepOutcome, Value};
+use crate::fmu::{Fmu, FmuError, LogCounts, LogOptions, StepOutcome, Value};
+use crate::isolate::{AnyFmu, AnyInstance, Driver, IsolateOptions};
 use crate::system::{Algorithm, Connection, Literal, System, SystemError, VarRef};
-use crate::table::{ColumnKind, Table};
+use crate::table::{ColumnKind, RowSink, Table};
 
 /// The most rows reserved ahead of a run.
 const RESERVE_ROWS: usize = 4096;
@@ -89,6 +90,8 @@ pub struct RunFailure {
     pub table: Table,
     /// The values of [`RunOptions::probes`] if the run got past initialization, else empty.
     pub probes: Vec<Value>,
+    /// Per FMU instantiated (system name): what became of its log records.
+    pub logs: Box<[(String, LogCounts)]>,
 }
 
 impl std::fmt::Display for RunFailure {
@@ -147,6 +150,31 @@ pub struct RunOutput {
     pub probes: Vec<Value>,
     pub end: End,
     pub stats: RunStats,
+    /// Per FMU (system name): what became of its log records.
+    pub logs: Vec<(String, LogCounts)>,
+}
+
+/// Where a run's rows and log records go.
+#[derive(Clone, Default)]
+pub struct Recording<'a> {
+    /// Every row as it is recorded (e.g. a [`crate::table::CsvStream`]).
+    pub sink: Option<&'a dyn RowSink>,
+    /// Do not keep the rows in the returned table (they went to `sink`).
+    pub drop_rows: bool,
+    /// The log cap and log file of every instance.
+    pub log: LogOptions,
+}
+
+impl Recording<'_> {
+    /// A row to the sink and, unless dropped, into `table`.
+    pub(crate) fn row(&self, table: &mut Table, row: Vec<f64>) {
+        if let Some(s) = self.sink {
+            s.row(&row);
+        }
+        if !self.drop_rows {
+            table.rows.push(row);
+        }
+    }
 }
 
 /// Called after every sweep with (sweeps done, sweeps in total).
@@ -177,7 +205,7 @@ struct Store {
 }
 
 impl Store {
-    fn read(&mut self, inst: &mut Instance) -> Result<(), FmuError> {
+    fn read<D: Driver + ?Sized>(&mut self, inst: &mut D) -> Result<(), FmuError> {
         if !self.real_vrs.is_empty() {
             inst.get_real_into(&self.real_vrs, &mut self.real)?;
         }
@@ -233,7 +261,11 @@ struct Inputs {
 }
 
 impl Inputs {
-    fn apply(&mut self, stores: &[Store], inst: &mut Instance) -> Result<(), FmuError> {
+    fn apply<D: Driver + ?Sized>(
+        &mut self,
+        stores: &[Store],
+        inst: &mut D,
+    ) -> Result<(), FmuError> {
         if !self.real_vrs.is_empty() {
             for (v, (u, i)) in self.real.iter_mut().zip(&self.real_src) {
                 *v = stores[*u].real[*i];
@@ -283,7 +315,7 @@ struct Binding {
 
 struct Unit {
     name: String,
-    fmu: Fmu,
+    fmu: AnyFmu,
     store: Store,
     inputs: Inputs,
     /// Gauss-Seidel: this FMU feeds a later one, so its row values are read after its step.
@@ -338,16 +370,27 @@ fn same_type(a: &VariableKind, b: &VariableKind) -> bool {
 impl Master {
     /// Opens every FMU of `system` and checks its connections.
     pub fn new(system: &System) -> Result<Master, MasterError> {
+        Master::open(system, None)
+    }
+
+    /// Like [`Master::new`]; with `isolate`, each FMU in its own process
+    /// ([`crate::isolate`]).
+    pub fn open(system: &System, isolate: Option<&IsolateOptions>) -> Result<Master, MasterError> {
         system.validate()?;
         let mut fmus = Vec::with_capacity(system.components.len());
         for c in &system.components {
-            fmus.push(Fmu::open(&c.path).map_err(MasterError::fmu(&c.name))?);
+            fmus.push(AnyFmu::open(&c.path, isolate).map_err(MasterError::fmu(&c.name))?);
         }
-        Master::with_fmus(system, fmus)
+        Master::with_any(system, fmus)
     }
 
     /// Like [`Master::new`] with FMUs already opened (one per component, in order).
     pub fn with_fmus(system: &System, fmus: Vec<Fmu>) -> Result<Master, MasterError> {
+        Master::with_any(system, fmus.into_iter().map(AnyFmu::Local).collect())
+    }
+
+    /// Like [`Master::with_fmus`], with in-process or isolated FMUs.
+    pub fn with_any(system: &System, fmus: Vec<AnyFmu>) -> Result<Master, MasterError> {
         system.validate()?;
         if fmus.len() != system.components.len() {
             return Err(SystemError::Invalid(format!(
@@ -641,8 +684,16 @@ impl Master {
         &self.links
     }
 
-    /// The opened FMU of the component `name`.
+    /// The opened FMU of the component `name`, if it runs in-process.
     pub fn fmu(&self, name: &str) -> Option<&Fmu> {
+        self.units
+            .iter()
+            .find(|u| u.name == name)
+            .and_then(|u| u.fmu.local())
+    }
+
+    /// The opened FMU of the component `name`, in-process or isolated.
+    pub fn any_fmu(&self, name: &str) -> Option<&AnyFmu> {
         self.units.iter().find(|u| u.name == name).map(|u| &u.fmu)
     }
 
@@ -665,7 +716,12 @@ impl Master {
     }
 
     /// Instantiates and initializes every FMU (see the module docs), in system order.
-    fn initialize(&self, opts: &RunOptions) -> Result<Vec<Instance>, MasterError> {
+    fn initialize(
+        &self,
+        opts: &RunOptions,
+        log: &LogOptions,
+        instances: &mut Vec<AnyInstance>,
+    ) -> Result<(), MasterError> {
         // The values for each FMU: the system's, then the overrides (a later one wins).
         let mut values: Vec<Vec<(&str, &Literal)>> = vec![Vec::new(); self.units.len()];
         for (i, c) in self.system.components.iter().enumerate() {
@@ -678,7 +734,6 @@ impl Master {
             values[i].retain(|(n, _)| *n != r.var);
             values[i].push((r.var.as_str(), v));
         }
-        let mut instances: Vec<Instance> = Vec::with_capacity(self.units.len());
         for (j, (u, vals)) in self.units.iter().zip(&values).enumerate() {
             let md = u.fmu.model_description();
             let mut typed = Vec::with_capacity(vals.len());
@@ -716,8 +771,8 @@ impl Master {
                 };
                 typed.push((b.dst_vr, value, b.phase));
             }
-            let init = || -> Result<Instance, FmuError> {
-                let mut inst = u.fmu.instantiate(&u.name, opts.logging)?;
+            let init = || -> Result<AnyInstance, FmuError> {
+                let mut inst = u.fmu.instantiate(&u.name, opts.logging, log)?;
                 inst.setup_experiment(self.system.start, Some(self.system.stop), None)?;
                 set_values(&mut inst, &typed, Phase::Instantiated)?;
                 inst.enter_initialization_mode()?;
@@ -727,7 +782,7 @@ impl Master {
             };
             instances.push(init().map_err(MasterError::fmu(&u.name))?);
         }
-        Ok(instances)
+        Ok(())
     }
 
     /// One run of the system. On an FMU error the run stops and the rows recorded so far come
@@ -737,27 +792,65 @@ impl Master {
     /// values after its step): for the study that is the row of the measurement and command
     /// whose plant step failed.
     pub fn run(&self, opts: &RunOptions) -> Result<RunOutput, RunFailure> {
+        self.run_with(opts, &Recording::default())
+    }
+
+    /// [`Master::run`] with every row also to `rec.sink` as it is recorded, and the log kept
+    /// and written as `rec.log` says.
+    pub fn run_with(&self, opts: &RunOptions, rec: &Recording) -> Result<RunOutput, RunFailure> {
+        let mut instances: Vec<AnyInstance> = Vec::with_capacity(self.units.len());
+        let res = self.run_in(opts, rec, &mut instances);
+        let logs: Vec<(String, LogCounts)> = self
+            .units
+            .iter()
+            .zip(&instances)
+            .map(|(u, i)| (u.name.clone(), i.log_counts()))
+            .collect();
+        match res {
+            Ok(mut out) => {
+                out.logs = logs;
+                Ok(out)
+            }
+            Err(mut f) => {
+                f.logs = logs.into();
+                Err(f)
+            }
+        }
+    }
+
+    fn run_in(
+        &self,
+        opts: &RunOptions,
+        rec: &Recording,
+        instances: &mut Vec<AnyInstance>,
+    ) -> Result<RunOutput, RunFailure> {
         let n = self.system.steps();
         let mut table = Table::with_kinds(self.names.clone(), self.kinds.clone());
+        if let Some(s) = rec.sink {
+            s.begin(&self.names, &self.kinds);
+        }
         // Never a reservation sized from the user's numbers alone (the system was validated,
         // but a row is wide): the table grows as the rows come.
-        table.rows.reserve(n.min(RESERVE_ROWS));
+        if !rec.drop_rows {
+            table.rows.reserve(n.min(RESERVE_ROWS));
+        }
         let fail = |error: MasterError, table: Table| RunFailure {
             error: Box::new(error),
             table,
             probes: Vec::new(),
+            logs: Box::default(),
         };
         let fail_after = |error: MasterError, table: Table, probes: Vec<Value>| RunFailure {
             error: Box::new(error),
             table,
             probes,
+            logs: Box::default(),
         };
 
         let t_init = Instant::now();
-        let mut instances = match self.initialize(opts) {
-            Ok(i) => i,
-            Err(e) => return Err(fail(e, table)),
-        };
+        if let Err(e) = self.initialize(opts, &rec.log, instances) {
+            return Err(fail(e, table));
+        }
         let mut stores: Vec<Store> = self.units.iter().map(|u| u.store.clone()).collect();
         let mut inputs: Vec<Inputs> = self.units.iter().map(|u| u.inputs.clone()).collect();
         for (i, u) in self.units.iter().enumerate() {
@@ -785,7 +878,7 @@ impl Master {
         let mut sweep = Sweep {
             stores: &mut stores,
             inputs: &mut inputs,
-            instances: &mut instances,
+            instances,
             do_step: &mut stats.do_step,
         };
         let width = self.names.len();
@@ -802,7 +895,7 @@ impl Master {
             };
             match res {
                 Ok(()) => {
-                    table.rows.push(row);
+                    rec.row(&mut table, row);
                     stats.steps = k + 1;
                     if let Some(p) = opts.progress {
                         p(k + 1, n);
@@ -810,7 +903,7 @@ impl Master {
                 }
                 Err((stop, complete)) => {
                     if complete {
-                        table.rows.push(row);
+                        rec.row(&mut table, row);
                     }
                     match stop {
                         Stop::Error(e) => return Err(fail_after(e, table, probes)),
@@ -833,6 +926,7 @@ impl Master {
             probes,
             end,
             stats,
+            logs: Vec::new(),
         })
     }
 
@@ -940,7 +1034,7 @@ impl Master {
 struct Sweep<'a> {
     stores: &'a mut [Store],
     inputs: &'a mut [Inputs],
-    instances: &'a mut [Instance],
+    instances: &'a mut [AnyInstance],
     do_step: &'a mut [Duration],
 }
 
@@ -979,8 +1073,8 @@ pub fn settable_phase(v: &ScalarVariable) -> Option<Phase> {
 }
 
 /// Sets the values of one phase.
-pub fn set_values(
-    inst: &mut Instance,
+pub fn set_values<D: Driver + ?Sized>(
+    inst: &mut D,
     values: &[(u32, Value, Phase)],
     phase: Phase,
 ) -> Result<(), FmuError> {

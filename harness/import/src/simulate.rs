@@ -36,9 +36,12 @@ use std::fmt::Write as _;
 
 use model_description::{Causality, ModelDescription, ScalarVariable, VarType, VariableKind};
 
-use crate::fmu::{Fmu, FmuError, Instance, StepOutcome, Value};
+use crate::fmu::{Fmu, FmuError, LogCounts, StepOutcome, Value};
 use crate::input::{BoundInput, InputError, InputTable, isclose};
-use crate::master::{MasterError, Phase, Progress, set_values, settable_phase, typed_value};
+use crate::isolate::{AnyFmu, AnyInstance, Driver};
+use crate::master::{
+    MasterError, Phase, Progress, Recording, set_values, settable_phase, typed_value,
+};
 use crate::system::{Literal, MAX_STEPS};
 use crate::table::{ColumnKind, Table};
 
@@ -83,6 +86,8 @@ pub struct Simulation {
     /// The FMU's inputs the input table had no column for: they kept their start values (fmpy
     /// warns about each).
     pub missing_inputs: Vec<String>,
+    /// What became of the instance's log records.
+    pub log: LogCounts,
 }
 
 /// Why a simulation did not complete.
@@ -101,6 +106,8 @@ pub enum SimulateError {
     Run {
         error: Box<MasterError>,
         table: Table,
+        /// What became of the instance's log records (zero if it was not instantiated).
+        log: LogCounts,
     },
 }
 
@@ -199,7 +206,13 @@ impl Recorder {
         (rec, Table::with_kinds(names, kinds))
     }
 
-    fn sample(&mut self, inst: &mut Instance, t: f64, table: &mut Table) -> Result<(), FmuError> {
+    fn sample<D: Driver + ?Sized>(
+        &mut self,
+        inst: &mut D,
+        t: f64,
+        table: &mut Table,
+        rec: &Recording,
+    ) -> Result<(), FmuError> {
         if !self.real.is_empty() {
             inst.get_real_into(&self.real, &mut self.buf_r)?;
         }
@@ -214,7 +227,7 @@ impl Recorder {
         row.extend(&self.buf_r);
         row.extend(self.buf_i.iter().map(|v| f64::from(*v)));
         row.extend(self.buf_b.iter().map(|b| if *b { 1.0 } else { 0.0 }));
-        table.rows.push(row);
+        rec.row(table, row);
         Ok(())
     }
 }
@@ -343,6 +356,22 @@ pub fn simulate(
     opts: &SimulateOptions,
     progress: Option<Progress>,
 ) -> Result<Simulation, SimulateError> {
+    simulate_with(
+        &AnyFmu::Local(fmu.clone()),
+        opts,
+        progress,
+        &Recording::default(),
+    )
+}
+
+/// [`simulate`] of an in-process or isolated FMU, every row also to `rec.sink` as it is
+/// recorded, the log kept and written as `rec.log` says.
+pub fn simulate_with(
+    fmu: &AnyFmu,
+    opts: &SimulateOptions,
+    progress: Option<Progress>,
+    rec: &Recording,
+) -> Result<Simulation, SimulateError> {
     let md = fmu.model_description();
     let name = md.model_name.clone();
     let config = |e: MasterError| SimulateError::Config(Box::new(e));
@@ -372,16 +401,20 @@ pub fn simulate(
         .as_ref()
         .map_or(name.clone(), |c| c.model_identifier.clone());
 
-    let (mut rec, mut table) = Recorder::new(&vars);
-    let fail = |e: FmuError, table: Table| SimulateError::Run {
+    let (mut recorder, mut table) = Recorder::new(&vars);
+    if let Some(s) = rec.sink {
+        s.begin(&table.names, &table.kinds);
+    }
+    let fail = |e: FmuError, table: Table, log: LogCounts| SimulateError::Run {
         error: Box::new(MasterError::Fmu {
             unit: name.clone(),
             source: Box::new(e),
         }),
         table,
+        log,
     };
-    let init = |input: &mut Option<BoundInput>| -> Result<Instance, FmuError> {
-        let mut inst = fmu.instantiate(&id, false)?;
+    let init = |input: &mut Option<BoundInput>| -> Result<AnyInstance, FmuError> {
+        let mut inst = fmu.instantiate(&id, false, &rec.log)?;
         inst.setup_experiment(start, Some(stop), exp.tolerance)?;
         set_values(&mut inst, &typed, Phase::Instantiated)?;
         inst.enter_initialization_mode()?;
@@ -394,10 +427,10 @@ pub fn simulate(
     };
     let mut inst = match init(&mut input) {
         Ok(inst) => inst,
-        Err(e) => return Err(fail(e, table)),
+        Err(e) => return Err(fail(e, table, LogCounts::default())),
     };
-    if let Err(e) = rec.sample(&mut inst, start, &mut table) {
-        return Err(fail(e, table));
+    if let Err(e) = recorder.sample(&mut inst, start, &mut table, rec) {
+        return Err(fail(e, table, inst.log_counts()));
     }
     let total = ((stop - start) / output_interval).round().max(1.0) as usize;
     let mut time = start;
@@ -431,7 +464,7 @@ pub fn simulate(
         if let Some(input) = &mut input
             && let Err(e) = input.apply(&mut inst, time, true)
         {
-            return Err(fail(e, table));
+            return Err(fail(e, table, inst.log_counts()));
         }
         match inst.do_step(time, next - time) {
             Ok(StepOutcome::Ok) => time = next,
@@ -444,12 +477,12 @@ pub fn simulate(
                     last_successful_time,
                     terminated,
                 };
-                if let Err(e) = rec.sample(&mut inst, last_successful_time, &mut table) {
-                    return Err(fail(e, table));
+                if let Err(e) = recorder.sample(&mut inst, last_successful_time, &mut table, rec) {
+                    return Err(fail(e, table, inst.log_counts()));
                 }
                 break;
             }
-            Err(e) => return Err(fail(e, table)),
+            Err(e) => return Err(fail(e, table, inst.log_counts())),
         }
         let regular = isclose(time, next_regular);
         if regular {
@@ -459,16 +492,16 @@ pub fn simulate(
             }
         }
         if (!regular || j == 0 || time > stop || isclose(time, stop))
-            && let Err(e) = rec.sample(&mut inst, time, &mut table)
+            && let Err(e) = recorder.sample(&mut inst, time, &mut table, rec)
         {
-            return Err(fail(e, table));
+            return Err(fail(e, table, inst.log_counts()));
         }
         if let Some(p) = progress {
             p(n_out.min(total), total);
         }
     }
     if let Err(e) = inst.terminate() {
-        return Err(fail(e, table));
+        return Err(fail(e, table, inst.log_counts()));
     }
     Ok(Simulation {
         table,
@@ -478,6 +511,7 @@ pub fn simulate(
         output_interval,
         end,
         missing_inputs: input.map(|i| i.missing).unwrap_or_default(),
+        log: inst.log_counts(),
     })
 }
 

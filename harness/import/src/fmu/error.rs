@@ -140,6 +140,18 @@ pub enum FmuError {
         call: &'static str,
         why: String,
     },
+    /// An FMU in its own process (`--isolate`) that died, did not answer in time or could not
+    /// be started; `call` is the call in flight, `why` says what became of the process (the
+    /// signal it died of).
+    #[error("{fmu}: {call}: {why}")]
+    Isolated {
+        fmu: String,
+        call: String,
+        why: String,
+    },
+    /// An error of an isolated FMU's process without a typed form here, as it reads there.
+    #[error("{message}")]
+    Remote { message: String },
 }
 
 impl FmuError {

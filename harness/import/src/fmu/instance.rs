@@ -9,7 +9,7 @@ use model_description::{ModelDescription, VarType};
 use super::FmuInner;
 use super::error::FmuError;
 use super::ffi::{self, Fmi2Boolean, Fmi2Component, Fmi2FmuState, Fmi2Status, Fmi2String};
-use super::log::{LogEnv, LogRecord};
+use super::log::{LogCounts, LogEnv, LogOptions, LogRecord};
 use fmi2_sys::Status;
 
 /// What `fmi2DoStep` achieved.
@@ -119,6 +119,19 @@ impl Instance {
         logging_on: bool,
         echo_log: bool,
     ) -> Result<Instance, FmuError> {
+        let log = LogOptions {
+            echo: echo_log,
+            ..LogOptions::default()
+        };
+        Instance::new_logged(fmu, instance_name, logging_on, log)
+    }
+
+    pub(crate) fn new_logged(
+        fmu: Arc<FmuInner>,
+        instance_name: &str,
+        logging_on: bool,
+        log: LogOptions,
+    ) -> Result<Instance, FmuError> {
         if fmu.fatal.load(Ordering::Acquire) {
             return Err(FmuError::Refused {
                 fmu: fmu.model_name.clone(),
@@ -132,7 +145,7 @@ impl Instance {
             call: "fmi2Instantiate",
             why: format!("instance name {instance_name:?} contains a NUL byte"),
         })?;
-        let env = Arc::new(LogEnv::new(echo_log));
+        let env = Arc::new(LogEnv::new(log));
         let callbacks = Box::new(ffi::Fmi2CallbackFunctions {
             logger: Some(ffi::fmi2sys_logger),
             allocate_memory: Some(ffi::calloc),
@@ -208,6 +221,11 @@ impl Instance {
     /// The log records so far, removing them from the instance (long runs with logging on).
     pub fn take_log(&self) -> Vec<LogRecord> {
         self.env.take()
+    }
+
+    /// How many records the FMU logged, how many are in memory, how many the cap dropped.
+    pub fn log_counts(&self) -> LogCounts {
+        self.env.counts()
     }
 
     pub fn vr_of(&self, name: &str) -> Result<(VarType, u32), FmuError> {
@@ -923,6 +941,23 @@ impl Instance {
         };
         self.finish(CALL, mark, raw)?;
         self.new_state(CALL, ptr)
+    }
+}
+
+impl super::Fmu {
+    /// `fmi2Instantiate` with the log kept and written as `log` says (see [`LogOptions`]).
+    pub fn instantiate_logged(
+        &self,
+        instance_name: &str,
+        logging_on: bool,
+        log: &LogOptions,
+    ) -> Result<Instance, FmuError> {
+        Instance::new_logged(
+            Arc::clone(&self.inner),
+            instance_name,
+            logging_on,
+            log.clone(),
+        )
     }
 }
 

@@ -30,7 +30,8 @@ pub use ffi::FMI2_SYMBOLS;
 pub use fmi2_sys as ffi;
 pub use fmi2_sys::Status;
 pub use instance::{FmuState, Instance, StatusKind, StepOutcome, Value};
-pub use log::LogRecord;
+pub(crate) use log::LogStore;
+pub use log::{KEEP_BYTES, KEEP_RECORDS, LogCounts, LogFile, LogOptions, LogRecord};
 
 /// The strings that the no-argument C functions `symbols` of the shared library at `path`
 /// return (NUL-terminated, static), e.g. the modelDescription an exporting library can hand out
