@@ -14,11 +14,13 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use fmi2_import::fmu::Fmu;
+use fmi2_import::fmu::{Fmu, KEEP_RECORDS, LogCounts, LogFile, LogOptions};
 use fmi2_import::input::InputTable;
-use fmi2_import::master::{End, Master, RunOptions};
+use fmi2_import::isolate::{AnyFmu, IsolateOptions};
+use fmi2_import::master::{End, Master, Recording, RunOptions};
 use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
 use fmi2_import::system::{Literal, System, VarRef};
+use fmi2_import::table::CsvStream;
 use harness::package::{self, PackageOptions};
 use harness::scenario::{self, Scenario};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
@@ -86,6 +88,104 @@ enum Cmd {
     },
     /// The master's overhead per step: harness vs raw fmi2 calls vs fmpy, on the study system.
     Bench(BenchArgs),
+    /// The FMU process of --isolate (started by the harness itself, not by hand): serves one
+    /// FMU over the Unix socket SOCKET.
+    #[command(hide = true)]
+    FmuServer { socket: PathBuf },
+}
+
+/// The subcommand the harness re-runs itself with for `--isolate`.
+const FMU_SERVER: &str = "fmu-server";
+
+#[derive(Args, Debug)]
+struct IsolateArgs {
+    /// Run each FMU in its own process: a crash or a hang of its binary is a clean error, the
+    /// rows so far are kept (docs/fmi.md, "Isolated FMUs").
+    #[arg(long)]
+    isolate: bool,
+    /// With --isolate: the longest wait for an FMU process to start or to answer one call (s);
+    /// then it is killed and the run fails.
+    #[arg(long, value_name = "S", default_value_t = 60.0, requires = "isolate")]
+    isolate_timeout: f64,
+}
+
+impl IsolateArgs {
+    fn options(&self) -> Result<Option<IsolateOptions>, String> {
+        if !self.isolate {
+            return Ok(None);
+        }
+        let t = self.isolate_timeout;
+        if !(t.is_finite() && t > 0.0 && t <= 1e6) {
+            return Err(format!(
+                "--isolate-timeout {t}: expected a time in seconds above 0 and at most 1e6"
+            ));
+        }
+        IsolateOptions::current_exe(FMU_SERVER, Duration::from_secs_f64(t)).map(Some)
+    }
+}
+
+#[derive(Args, Debug)]
+struct LogArgs {
+    /// Every log message of the FMUs to FILE as it arrives [default with --output:
+    /// OUTPUT.log], created at the first message.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
+    /// Log messages kept in memory per FMU; beyond, the oldest are dropped (and counted).
+    #[arg(long, value_name = "N", default_value_t = KEEP_RECORDS)]
+    log_keep: usize,
+}
+
+impl LogArgs {
+    fn options(&self, output: Option<&Path>) -> LogOptions {
+        let file = self.log.clone().or_else(|| {
+            output.map(|p| {
+                let mut s = p.as_os_str().to_owned();
+                s.push(".log");
+                PathBuf::from(s)
+            })
+        });
+        LogOptions {
+            keep_records: self.log_keep,
+            file: file.as_deref().map(LogFile::new),
+            ..LogOptions::default()
+        }
+    }
+}
+
+/// After a run: the log messages the cap dropped from memory, per FMU; an error if the log
+/// file could not be written.
+fn log_report(cli: &Cli, log: &LogOptions, counts: &[(String, LogCounts)]) -> Result<(), String> {
+    for (unit, c) in counts.iter().filter(|(_, c)| c.dropped > 0) {
+        let kept = match &log.file {
+            Some(f) => format!("; every message is in {}", f.path().display()),
+            None => String::new(),
+        };
+        note(
+            cli,
+            &format!(
+                "{unit}: {} of {} log messages dropped from memory (--log-keep {}){kept}",
+                c.dropped, c.total, log.keep_records
+            ),
+        );
+    }
+    match &log.file {
+        Some(f) => f.finish().map(|_| ()).map_err(|e| format!("log file: {e}")),
+        None => Ok(()),
+    }
+}
+
+/// Ctrl-C writes out the rows so far before the harness exits (status 130).
+fn flush_on_interrupt(cli: &Cli, stream: &CsvStream, what: String) -> Result<(), String> {
+    let stream = stream.clone();
+    let quiet = cli.quiet;
+    ctrlc::set_handler(move || {
+        let n = stream.flush();
+        if !quiet {
+            eprintln!("harness: interrupted: {n} rows written to {what}");
+        }
+        std::process::exit(130);
+    })
+    .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))
 }
 
 #[derive(Args, Debug)]
@@ -127,6 +227,8 @@ struct StudyArgs {
     /// and copy scorecard.png into docs/figures/.
     #[arg(long, requires = "suite")]
     update_readme: bool,
+    #[command(flatten)]
+    isolate: IsolateArgs,
 }
 
 #[derive(Args, Debug)]
@@ -164,9 +266,13 @@ struct SimulateArgs {
     /// Input signals: a CSV file in fmpy's format (first column "time", then input names).
     #[arg(long, value_name = "FILE")]
     input_file: Option<PathBuf>,
-    /// CSV file (fmpy's format); stdout if omitted.
+    /// CSV file (fmpy's format), written as the rows come; stdout if omitted.
     #[arg(long, short)]
     output: Option<PathBuf>,
+    #[command(flatten)]
+    isolate: IsolateArgs,
+    #[command(flatten)]
+    log: LogArgs,
 }
 
 #[derive(Args, Debug)]
@@ -179,9 +285,13 @@ struct RunArgs {
     /// fmu.NAME=VALUE, repeatable.
     #[arg(long = "set", value_name = "FMU.NAME=VALUE", num_args = 1..)]
     set: Vec<String>,
-    /// CSV file (fmpy's format); stdout if omitted.
+    /// CSV file (fmpy's format), written as the rows come; stdout if omitted.
     #[arg(long, short)]
     output: Option<PathBuf>,
+    #[command(flatten)]
+    isolate: IsolateArgs,
+    #[command(flatten)]
+    log: LogArgs,
 }
 
 #[derive(Args, Debug)]
@@ -267,6 +377,7 @@ fn real_main(cli: &Cli) -> Result<ExitCode, String> {
         Some(Cmd::Run(a)) => run_cmd(cli, a),
         Some(Cmd::Info { fmu }) => {
             let f = Fmu::open(fmu).map_err(|e| e.to_string())?;
+            fmu_warnings(cli, &f);
             print!("{}", simulate::info_text(&f));
             Ok(ExitCode::SUCCESS)
         }
@@ -282,6 +393,9 @@ fn real_main(cli: &Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Some(Cmd::Bench(a)) => bench_cmd(cli, a),
+        Some(Cmd::FmuServer { socket }) => {
+            fmi2_import::isolate::serve(socket).map(|()| ExitCode::SUCCESS)
+        }
     }
 }
 
@@ -314,6 +428,25 @@ fn spinner(cli: &Cli, what: &str) -> ProgressBar {
 fn note(cli: &Cli, msg: &str) {
     if !cli.quiet {
         eprintln!("harness: {msg}");
+    }
+}
+
+/// What the importer found wrong but worked around (docs/fmi.md 16.1), one line each.
+fn fmu_warnings(cli: &Cli, fmu: &Fmu) {
+    if cli.quiet {
+        return;
+    }
+    for w in fmu.warnings() {
+        eprintln!("harness: warning: {}: {w}", fmu.path().display());
+    }
+}
+
+/// [`fmu_warnings`] of every FMU of a master opened in this process.
+fn master_warnings(cli: &Cli, master: &Master, system: &System) {
+    for c in &system.components {
+        if let Some(f) = master.fmu(&c.name) {
+            fmu_warnings(cli, f);
+        }
     }
 }
 
@@ -364,7 +497,12 @@ type RunResult = Result<StudyRun, Box<StudyFailure>>;
 
 /// Runs the specs on all cores, each worker with its own opened FMUs (one master per scenario
 /// system and worker).
-fn run_specs(cli: &Cli, fmus: &StudyFmus, specs: &[RunSpec]) -> Result<Vec<RunResult>, String> {
+fn run_specs(
+    cli: &Cli,
+    fmus: &StudyFmus,
+    specs: &[RunSpec],
+    isolate: Option<&IsolateOptions>,
+) -> Result<Vec<RunResult>, String> {
     let mut systems: Vec<(String, fmi2_import::system::System)> = Vec::new();
     for s in specs {
         if !systems.iter().any(|(n, _)| *n == s.scenario.name) {
@@ -376,7 +514,9 @@ fn run_specs(cli: &Cli, fmus: &StudyFmus, specs: &[RunSpec]) -> Result<Vec<RunRe
     }
     // One clear error for a broken FMU, before any worker opens its own copies.
     if let Some((_, sys)) = systems.first() {
-        drop(Master::new(sys).map_err(|e| e.to_string())?);
+        let m = Master::open(sys, isolate).map_err(|e| e.to_string())?;
+        master_warnings(cli, &m, sys);
+        drop(m);
     }
     let total: usize = specs
         .iter()
@@ -397,7 +537,7 @@ fn run_specs(cli: &Cli, fmus: &StudyFmus, specs: &[RunSpec]) -> Result<Vec<RunRe
                         .find(|(n, _)| n == name)
                         .expect("built above")
                         .1;
-                    Master::new(sys).map_err(|e| e.to_string())
+                    Master::open(sys, isolate).map_err(|e| e.to_string())
                 });
                 match m {
                     Ok(m) => study::run(m, spec, &[], Some(&tick)),
@@ -527,7 +667,7 @@ fn default_study(cli: &Cli) -> Result<ExitCode, String> {
         specs.extend(RunSpec::all_of(sc, None, Some("default")).map_err(|e| e.to_string())?);
         specs.push(RunSpec::of(sc.clone(), "mpc", Some("paper"), None).map_err(|e| e.to_string())?);
     }
-    let results = run_specs(cli, &fmus, &specs)?;
+    let results = run_specs(cli, &fmus, &specs, None)?;
     std::fs::create_dir_all(&cli.out).map_err(|e| format!("{}: {e}", cli.out.display()))?;
     let (runs, failed) = split(results, Some(&cli.out));
     let code = finish_study(
@@ -619,8 +759,9 @@ fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
             ));
         }
     };
+    let isolate = a.isolate.options()?;
     let started = std::time::Instant::now();
-    let results = run_specs(cli, &fmus, &specs)?;
+    let results = run_specs(cli, &fmus, &specs, isolate.as_ref())?;
     let wall = started.elapsed().as_secs_f64();
     let (runs, failed) = split(results, out.as_deref());
     let code = finish_study(
@@ -675,15 +816,6 @@ fn name_value(s: &str) -> Result<(String, Literal), String> {
     Ok((n.trim().to_string(), Literal::Text(v.trim().to_string())))
 }
 
-fn write_table(table: &fmi2_import::table::Table, output: Option<&Path>) -> Result<(), String> {
-    match output {
-        Some(p) => table.write_csv(p),
-        None => table
-            .write_csv_to(std::io::stdout().lock())
-            .map_err(|e| format!("stdout: {e}")),
-    }
-}
-
 /// The start values of `--start-value NAME=VALUE ...` and `--start-values NAME VALUE ...`.
 fn simulate_start_values(a: &SimulateArgs) -> Result<Vec<(String, Literal)>, String> {
     let mut out: Vec<(String, Literal)> = a
@@ -720,7 +852,11 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
         .map(InputTable::read_csv)
         .transpose()
         .map_err(|e| e.to_string())?;
-    let fmu = Fmu::open(&a.fmu).map_err(|e| e.to_string())?;
+    let isolate = a.isolate.options()?;
+    let fmu = AnyFmu::open(&a.fmu, isolate.as_ref()).map_err(|e| e.to_string())?;
+    if let Some(f) = fmu.local() {
+        fmu_warnings(cli, f);
+    }
     let opts = SimulateOptions {
         start: a.start_time,
         stop: a.stop_time,
@@ -730,27 +866,36 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
         output_variables: a.output_variables.clone(),
         input,
     };
+    // The rows go to the CSV as they come: a crash or Ctrl-C leaves those so far.
+    let stream = CsvStream::new(a.output.as_deref());
+    let log = a.log.options(a.output.as_deref());
+    flush_on_interrupt(cli, &stream, output_name(a.output.as_deref()))?;
+    let rec = Recording {
+        sink: Some(&stream),
+        drop_rows: true,
+        log: log.clone(),
+    };
     let pb = bar(cli, 1, "simulate");
     let progress = |done: usize, total: usize| {
         pb.set_length(total as u64);
         pb.set_position(done as u64);
     };
-    let res = simulate::simulate(&fmu, &opts, Some(&progress));
+    let res = simulate::simulate_with(&fmu, &opts, Some(&progress), &rec);
     pb.finish_and_clear();
+    let name = fmu.model_name().to_string();
     match res {
         Ok(sim) => {
             if let (Some(file), false) = (&a.input_file, sim.missing_inputs.is_empty()) {
                 note(
                     cli,
                     &format!(
-                        "{}: {} has no column for the input(s) {}: they keep their start values",
-                        fmu.model_name(),
+                        "{name}: {} has no column for the input(s) {}: they keep their start values",
                         file.display(),
                         sim.missing_inputs.join(", ")
                     ),
                 );
             }
-            write_table(&sim.table, a.output.as_deref())?;
+            stream.finish(true)?;
             if let SimEnd::Discarded {
                 at,
                 last_successful_time,
@@ -760,26 +905,43 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
                 note(
                     cli,
                     &format!(
-                        "{}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}); stopped at the last successful time {last_successful_time} s",
-                        fmu.model_name()
+                        "{name}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}); stopped at the last successful time {last_successful_time} s"
                     ),
                 );
             }
+            log_report(cli, &log, &[(name, sim.log)])?;
             Ok(ExitCode::SUCCESS)
         }
         // No rows (a configuration error, or a failure before the first row): no CSV at all.
-        Err(e) => Err(match e.rows() {
-            None => e.to_string(),
-            Some(table) => match (write_table(table, a.output.as_deref()), &a.output) {
-                (Ok(()), Some(p)) => format!(
-                    "{e} ({} rows before the failure written to {})",
-                    table.rows.len(),
-                    p.display()
-                ),
-                (Ok(()), None) => e.to_string(),
-                (Err(w), _) => format!("{e} (and writing its rows failed: {w})"),
-            },
-        }),
+        Err(e) => {
+            let counts = match &e {
+                simulate::SimulateError::Run { log, .. } => *log,
+                _ => LogCounts::default(),
+            };
+            let logged = log_report(cli, &log, &[(name, counts)]);
+            let mut msg =
+                failure_message(&e.to_string(), stream.finish(false), a.output.as_deref());
+            if let Err(l) = logged {
+                msg.push_str(&format!(" ({l})"));
+            }
+            Err(msg)
+        }
+    }
+}
+
+fn output_name(output: Option<&Path>) -> String {
+    output.map_or("stdout".into(), |p| p.display().to_string())
+}
+
+/// The error of a failed run, with what became of its rows.
+fn failure_message(error: &str, written: Result<u64, String>, output: Option<&Path>) -> String {
+    match (written, output) {
+        (Ok(n), Some(p)) if n > 0 => format!(
+            "{error} ({n} rows before the failure written to {})",
+            p.display()
+        ),
+        (Ok(_), _) => error.to_string(),
+        (Err(w), _) => format!("{error} (and writing its rows failed: {w})"),
     }
 }
 
@@ -793,18 +955,33 @@ fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
         let (n, v) = name_value(s)?;
         overrides.push((VarRef::parse(&n)?, v));
     }
-    let master = Master::new(&system).map_err(|e| e.to_string())?;
+    let isolate = a.isolate.options()?;
+    let master = Master::open(&system, isolate.as_ref()).map_err(|e| e.to_string())?;
+    master_warnings(cli, &master, &system);
+    let stream = CsvStream::new(a.output.as_deref());
+    let log = a.log.options(a.output.as_deref());
+    flush_on_interrupt(cli, &stream, output_name(a.output.as_deref()))?;
+    let rec = Recording {
+        sink: Some(&stream),
+        drop_rows: true,
+        log: log.clone(),
+    };
     let pb = bar(cli, system.steps() as u64, "run");
     let progress = |done: usize, _: usize| pb.set_position(done as u64);
-    let res = master.run(&RunOptions {
-        overrides: &overrides,
-        progress: Some(&progress),
-        ..RunOptions::default()
-    });
+    let res = master.run_with(
+        &RunOptions {
+            overrides: &overrides,
+            progress: Some(&progress),
+            ..RunOptions::default()
+        },
+        &rec,
+    );
     pb.finish_and_clear();
+    // Even a run that failed before its first row writes the header (the columns it has).
+    let written = stream.finish(true);
     match res {
         Ok(out) => {
-            write_table(&out.table, a.output.as_deref())?;
+            let rows = written?;
             if let End::Discarded {
                 unit,
                 at,
@@ -815,25 +992,27 @@ fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
                 note(
                     cli,
                     &format!(
-                        "{unit}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}, last successful time {last_successful_time} s): stopped after {} rows",
-                        out.table.rows.len()
+                        "{unit}: fmi2DoStep returned fmi2Discard at t = {at} s (terminated = {terminated}, last successful time {last_successful_time} s): stopped after {rows} rows"
                     ),
                 );
             }
+            log_report(cli, &log, &out.logs)?;
             Ok(ExitCode::SUCCESS)
         }
         Err(f) => {
-            let written = write_table(&f.table, a.output.as_deref());
-            Err(match (written, &a.output) {
-                (Ok(()), Some(p)) => format!(
-                    "{} ({} rows before the failure written to {})",
-                    f,
-                    f.table.rows.len(),
+            let logged = log_report(cli, &log, &f.logs);
+            let mut msg = match (written, &a.output) {
+                (Ok(n), Some(p)) => format!(
+                    "{f} ({n} rows before the failure written to {})",
                     p.display()
                 ),
-                (Ok(()), None) => f.to_string(),
+                (Ok(_), None) => f.to_string(),
                 (Err(e), _) => format!("{f} (and writing its rows failed: {e})"),
-            })
+            };
+            if let Err(l) = logged {
+                msg.push_str(&format!(" ({l})"));
+            }
+            Err(msg)
         }
     }
 }

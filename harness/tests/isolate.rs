@@ -1,0 +1,310 @@
+//! `--isolate` (each FMU in its own process), the streamed CSV and the log cap, on hostile
+//! Block FMUs (tests/c/hostile.c): a segfault at load, in fmi2Instantiate or in fmi2DoStep, or a
+//! hang, is one clean error naming the FMU, the call and the signal, with a non-zero exit, the
+//! rows so far in the CSV and no extraction folder left behind.
+
+#[path = "support/hostile.rs"]
+mod hostile;
+
+use std::os::unix::process::ExitStatusExt;
+use std::path::Path;
+use std::process::{Output, Stdio};
+use std::time::{Duration, Instant};
+
+use hostile::{csv_rows, harness, hostile_fmu, leftovers, one_fmu_system, support};
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A failure with exit status 1 and one error line holding every needle.
+fn assert_error(out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "one error line expected: {stderr}");
+    assert!(lines[0].starts_with("harness: error: "), "{stderr}");
+    for n in needles {
+        assert!(lines[0].contains(n), "missing {n:?} in: {stderr}");
+    }
+}
+
+#[test]
+fn isolate_survives_a_segfault_in_do_step_and_keeps_50_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    let fmu = hostile_fmu(d, "crash50", "-DCRASH_AT_STEP=50");
+    let sys = one_fmu_system(d, &fmu);
+
+    // simulate: a row after initialization and one after each of the 49 steps before.
+    let csv = d.join("sim.csv");
+    let out = harness(&tmp)
+        .args([
+            "simulate",
+            p(&fmu),
+            "--stop-time",
+            "10",
+            "--isolate",
+            "-q",
+            "-o",
+            p(&csv),
+        ])
+        .output()
+        .unwrap();
+    assert_error(
+        &out,
+        &[
+            "Block: fmi2DoStep (instance 'Block'): the FMU process died (killed by signal 11, SIGSEGV)",
+            "50 rows before the failure written to",
+        ],
+    );
+    assert_eq!(csv_rows(&csv), 50);
+    assert!(leftovers(&tmp).is_empty(), "{:?}", leftovers(&tmp));
+
+    // run: the rows of sweeps 0..49, the failing sweep's row complete (recorded before its step).
+    let csv = d.join("run.csv");
+    let out = harness(&tmp)
+        .args(["run", p(&sys), "--isolate", "-q", "-o", p(&csv)])
+        .output()
+        .unwrap();
+    assert_error(
+        &out,
+        &[
+            "block: Block: fmi2DoStep (instance 'block'): the FMU process died (killed by signal 11, SIGSEGV)",
+            "50 rows before the failure written to",
+        ],
+    );
+    let (_, rows) = support::read_csv(&csv);
+    assert_eq!(rows.len(), 50);
+    assert_eq!(rows[49][0], "4.9");
+    assert!(leftovers(&tmp).is_empty(), "{:?}", leftovers(&tmp));
+
+    // In-process the same FMU takes the harness down with it: what --isolate is for.
+    let out = harness(&tmp)
+        .args([
+            "simulate",
+            p(&fmu),
+            "--stop-time",
+            "10",
+            "-q",
+            "-o",
+            p(&d.join("x.csv")),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.signal(), Some(11));
+}
+
+#[test]
+fn isolate_survives_a_segfault_at_load_and_in_instantiate() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    let died = "the FMU process died (killed by signal 11, SIGSEGV)";
+    let cases = [
+        (
+            hostile_fmu(d, "crashload", "-DCRASH_AT_LOAD"),
+            "crashload.fmu: loading the FMU: ",
+        ),
+        (
+            hostile_fmu(d, "crashinst", "-DCRASH_IN_INSTANTIATE"),
+            "Block: fmi2Instantiate (instance '",
+        ),
+    ];
+    for (fmu, needle) in &cases {
+        let csv = d.join("out.csv");
+        let out = harness(&tmp)
+            .args(["simulate", p(fmu), "--isolate", "-q", "-o", p(&csv)])
+            .output()
+            .unwrap();
+        assert_error(&out, &[needle, died]);
+        // Nothing was recorded: no CSV.
+        assert!(!csv.exists());
+        let sys = one_fmu_system(d, fmu);
+        let out = harness(&tmp)
+            .args(["run", p(&sys), "--isolate", "-q"])
+            .output()
+            .unwrap();
+        assert_error(&out, &["block: ", needle, died]);
+        assert!(leftovers(&tmp).is_empty(), "{:?}", leftovers(&tmp));
+    }
+}
+
+#[test]
+fn isolate_kills_a_hung_step_after_the_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    let fmu = hostile_fmu(d, "hang50", "-DHANG_AT_STEP=50");
+    let csv = d.join("sim.csv");
+    let started = Instant::now();
+    let out = harness(&tmp)
+        .args([
+            "simulate",
+            p(&fmu),
+            "--stop-time",
+            "10",
+            "-q",
+            "-o",
+            p(&csv),
+        ])
+        .args(["--isolate", "--isolate-timeout", "1"])
+        .output()
+        .unwrap();
+    assert!(started.elapsed() < Duration::from_secs(10));
+    assert_error(
+        &out,
+        &[
+            "Block: fmi2DoStep (instance 'Block'): no answer within 1 s: the FMU process was killed (killed by signal 9, SIGKILL)",
+            "50 rows before the failure written to",
+        ],
+    );
+    assert_eq!(csv_rows(&csv), 50);
+    assert!(leftovers(&tmp).is_empty(), "{:?}", leftovers(&tmp));
+}
+
+/// Polls `csv` until it holds `rows` rows (the harness is hung after them), within seconds.
+fn wait_for_rows(csv: &Path, rows: usize) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        if csv.exists() && std::fs::read_to_string(csv).unwrap().lines().count() == rows + 1 {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{} never had {rows} rows",
+            csv.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_hung_harness_has_its_rows_on_disk_at_ctrl_c_and_at_sigkill() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fmu = hostile_fmu(d, "hang50", "-DHANG_AT_STEP=50");
+    let sys = one_fmu_system(d, &fmu);
+
+    // Ctrl-C (SIGINT) of a hung in-process simulate: the rows so far, exit status 130.
+    let csv = d.join("int.csv");
+    let child = harness(d)
+        .args(["simulate", p(&fmu), "--stop-time", "10", "-o", p(&csv)])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_rows(&csv, 50);
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("interrupted: 50 rows written to"),
+        "{stderr}"
+    );
+    assert_eq!(csv_rows(&csv), 50);
+
+    // SIGKILL of a hung run (no handler runs): the rows were flushed while it hung.
+    let csv = d.join("kill.csv");
+    let mut child = harness(d)
+        .args(["run", p(&sys), "-q", "-o", p(&csv)])
+        .spawn()
+        .unwrap();
+    wait_for_rows(&csv, 49);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(csv_rows(&csv), 49);
+}
+
+#[test]
+fn isolated_results_are_bitwise_the_in_process_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    support::block_fmu(d, "block");
+    let fmu = d.join("block.fmu");
+    let toml = r#"
+        stop = 3.0
+        step = 0.1
+        connections = ["gain.y -> acc.u", "acc.y -> gain.u"]
+        [[fmu]]
+        name = "gain"
+        path = "block.fmu"
+        parameters = { k = 0.7 }
+        [[fmu]]
+        name = "acc"
+        path = "block.fmu"
+        parameters = { mode = "accumulate", y0 = 1.0 }
+    "#;
+    let sys = d.join("sys.toml");
+    std::fs::write(&sys, toml).unwrap();
+    for args in [
+        vec![
+            "simulate",
+            p(&fmu),
+            "--stop-time",
+            "3",
+            "--start-value",
+            "mode=accumulate",
+        ],
+        vec!["run", p(&sys)],
+        vec!["run", p(&sys), "--algorithm", "jacobi"],
+    ] {
+        let local = harness(d).args(&args).arg("-q").output().unwrap();
+        let isolated = harness(d)
+            .args(&args)
+            .args(["-q", "--isolate"])
+            .output()
+            .unwrap();
+        assert!(
+            local.status.success() && isolated.status.success(),
+            "{args:?}"
+        );
+        assert!(local.stdout.len() > 100);
+        assert_eq!(
+            String::from_utf8(local.stdout).unwrap(),
+            String::from_utf8(isolated.stdout).unwrap(),
+            "{args:?}"
+        );
+    }
+}
+
+#[test]
+fn dropped_log_messages_are_counted_and_all_are_in_the_log_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fmu = hostile_fmu(d, "chatty", "-DLOG_BYTES=1000");
+    for isolate in [false, true] {
+        let csv = d.join(format!("out{isolate}.csv"));
+        let mut cmd = harness(d);
+        cmd.args(["simulate", p(&fmu), "--stop-time", "10", "--log-keep", "5"])
+            .args(["-o", p(&csv)]);
+        if isolate {
+            cmd.arg("--isolate");
+        }
+        let out = cmd.output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        let log = d.join(format!("out{isolate}.csv.log"));
+        assert_eq!(
+            stderr.trim(),
+            format!(
+                "harness: Block: 95 of 100 log messages dropped from memory (--log-keep 5); every message is in {}",
+                log.display()
+            )
+        );
+        let text = std::fs::read_to_string(&log).unwrap();
+        assert_eq!(text.lines().count(), 100);
+        let line = format!("[fmi2OK] Block [logAll]: {}", "x".repeat(1000));
+        assert!(text.lines().all(|l| l == line));
+        assert_eq!(csv_rows(&csv), 101);
+    }
+}
