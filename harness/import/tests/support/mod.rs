@@ -33,7 +33,14 @@ pub fn binary() -> &'static [u8] {
     SO.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("d.so");
-        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/c/dahlquist.c");
+        // Relative to this file, so the harness crate's tests can include it too: file!() is
+        // relative to the workspace root, an ancestor of the crate's folder.
+        let this = Path::new(file!());
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .ancestors()
+            .find(|a| a.join(this).is_file())
+            .expect("the workspace root");
+        let src = root.join(this).parent().unwrap().join("../c/dahlquist.c");
         let o = Command::new("cc")
             .args(["-shared", "-fPIC", "-O1", "-o"])
             .arg(&out)
