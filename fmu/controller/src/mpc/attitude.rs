@@ -255,6 +255,11 @@ impl AttitudeMpc {
         self.n
     }
 
+    /// The layer's QP (its data are those of the last solve): `mpc::record`.
+    pub(crate) fn qp(&self) -> &Qp {
+        &self.qp
+    }
+
     /// The plan `[T, phi, theta]` at `s = 0..Np-1`; entry 0 is what was applied.
     pub fn plan(&self) -> &[[f64; 3]] {
         &self.plan

@@ -15,6 +15,7 @@
 pub mod attitude;
 pub mod observer;
 mod qp;
+pub mod record;
 pub mod torque;
 
 use crate::controller::{

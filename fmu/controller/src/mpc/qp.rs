@@ -279,10 +279,23 @@ impl FastPath {
     }
 }
 
+/// `P`'s pattern, `A`, the iteration limit and the fast path's rows over its leading `nf`
+/// variables of a [`Qp`].
+pub(crate) struct QpStructure<'a> {
+    pub p: &'a CscMatrix<f64>,
+    pub a: &'a CscMatrix<f64>,
+    pub max_iter: u32,
+    pub fast: Option<(usize, &'a [FastRow])>,
+}
+
 /// One QP `min 1/2 z'Pz + q'z  s.t.  A z <= b`, with preallocated data buffers.
 pub(crate) struct Qp {
     solver: DefaultSolver<f64>,
     fast: Option<FastPath>,
+    /// What the QP was built from, for [`Qp::structure`] (the replay test, `mpc::record`).
+    p_pattern: CscMatrix<f64>,
+    a: CscMatrix<f64>,
+    max_iter: u32,
     /// Values of `P` in the fixed pattern, `q` and `b`: written by the layer, pushed by `solve`.
     pub p: Vec<f64>,
     pub q: Vec<f64>,
@@ -302,6 +315,20 @@ impl Qp {
         max_iter: u32,
         fast: Option<(usize, &[FastRow])>,
     ) -> Result<Self, ControllerError> {
+        Self::with_settings(layer, p, q, a, b, fast, settings(max_iter))
+    }
+
+    /// As [`Qp::new`], with Clarabel's settings given (the replay's accurate reference solve).
+    pub fn with_settings(
+        layer: &'static str,
+        p: CscMatrix<f64>,
+        q: Vec<f64>,
+        a: CscMatrix<f64>,
+        b: Vec<f64>,
+        fast: Option<(usize, &[FastRow])>,
+        settings: DefaultSettings<f64>,
+    ) -> Result<Self, ControllerError> {
+        let max_iter = settings.max_iter;
         let n = q.len();
         let m = b.len();
         let fast = fast
@@ -312,13 +339,12 @@ impl Qp {
                 msg: format!("fast path: {msg}"),
             })?;
         let cones = [NonnegativeConeT(m)];
-        let solver =
-            DefaultSolver::new(&p, &q, &a, &b, &cones, settings(max_iter)).map_err(|e| {
-                ControllerError::Solver {
-                    layer,
-                    msg: e.to_string(),
-                }
-            })?;
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).map_err(|e| {
+            ControllerError::Solver {
+                layer,
+                msg: e.to_string(),
+            }
+        })?;
         if !solver.is_data_update_allowed() {
             return Err(ControllerError::Solver {
                 layer,
@@ -332,6 +358,9 @@ impl Qp {
         Ok(Self {
             solver,
             fast,
+            p_pattern: p.clone(),
+            a: a.clone(),
+            max_iter,
             p: p.nzval.clone(),
             q,
             b,
@@ -397,6 +426,22 @@ impl Qp {
             status,
             fallbacks,
         }
+    }
+
+    /// What [`Qp::new`] took, for rebuilding this QP elsewhere (`mpc::record`).
+    pub fn structure(&self) -> QpStructure<'_> {
+        QpStructure {
+            p: &self.p_pattern,
+            a: &self.a,
+            max_iter: self.max_iter,
+            fast: self.fast.as_ref().map(|f| (f.nf, f.rows.as_slice())),
+        }
+    }
+
+    /// The fast path's multipliers of its rows after a certified solve (`None` without a fast
+    /// path): positive at an upper bound, negative at a lower one (`dense-qp`'s convention).
+    pub fn fast_multipliers(&self) -> Option<&[f64]> {
+        self.fast.as_ref().map(|f| f.qp.y())
     }
 
     /// Length of the fast path's saved hint (0 without a fast path).

@@ -67,6 +67,14 @@ pub struct TorqueMpc {
 }
 
 impl TorqueMpc {
+    /// The QP of axis `ax` (0 roll, 1 pitch, 2 yaw; its data are those of the last solve):
+    /// `mpc::record`.
+    pub(crate) fn axis_qp(&self, ax: usize) -> &Qp {
+        &self.axes[ax].qp
+    }
+}
+
+impl TorqueMpc {
     pub fn new(
         tun: &TorqueTuning,
         dt: f64,
