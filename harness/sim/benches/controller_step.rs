@@ -29,6 +29,7 @@ fn main() -> Result<(), String> {
     let quick = std::env::args().any(|a| a == "--quick");
     let passes = if quick { 1 } else { 3 };
     let model = QuadParams::default();
+    setup_times(&model, if quick { 3 } else { 10 })?;
     for tuning in [Tuning::default_tuning(), Tuning::paper()] {
         let reference = Arc::new(
             reference_for(&tuning, &model, ReferenceConfig::default())
@@ -98,5 +99,41 @@ fn main() -> Result<(), String> {
             );
         }
     }
+    Ok(())
+}
+
+/// Set-up (issue: performance, item 4): the bound-aware reference design and building each
+/// controller on it, median and max over `reps` repetitions. Target: both within 5 ms together.
+fn setup_times(model: &QuadParams, reps: usize) -> Result<(), String> {
+    let tuning = Tuning::default_tuning();
+    let mut design = Vec::new();
+    let mut reference = None;
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        let r =
+            reference_for(&tuning, model, ReferenceConfig::default()).map_err(|e| e.to_string())?;
+        design.push(t0.elapsed().as_secs_f64() * 1e3);
+        reference = Some(Arc::new(r));
+    }
+    let reference = reference.ok_or("no repetition")?;
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[v.len() - 1])
+    };
+    let (d50, dmax) = med(&mut design);
+    print!("set-up (default tuning): reference design median {d50:.2} ms max {dmax:.2} ms | build");
+    for kind in ControllerKind::ALL {
+        let mut build = Vec::new();
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            let c = build_controller(kind, &tuning, model, reference.clone())
+                .map_err(|e| e.to_string())?;
+            build.push(t0.elapsed().as_secs_f64() * 1e3);
+            drop(c);
+        }
+        let (b50, _) = med(&mut build);
+        print!(" {} {b50:.2} ms", kind.name());
+    }
+    println!();
     Ok(())
 }

@@ -59,13 +59,6 @@ fn clarabel_solve_allocates_once_per_call() {
     }
 }
 
-fn per_step_allocations(kind: ControllerKind, steps: usize) -> Vec<(u64, u64)> {
-    per_step(kind, &Tuning::default_tuning(), steps, 0)
-        .into_iter()
-        .map(|(a, f, _)| (a, f))
-        .collect()
-}
-
 /// As `per_step_allocations`, the controller built for `input_delay` (delay-compensated when
 /// not 0; the plant is stepped without delay, which changes nothing for the allocations).
 fn per_step_allocations_with_delay(
@@ -155,19 +148,22 @@ fn clarabel_path_allocates_once_per_solve() {
 
 #[test]
 fn baseline_steps_do_not_allocate() {
-    for kind in [
-        ControllerKind::Pid,
-        ControllerKind::Lqr,
-        ControllerKind::Se3,
-    ] {
-        let counts = per_step_allocations(kind, 200);
-        for (k, &(a, f)) in counts.iter().enumerate() {
-            assert_eq!(
-                (a, f),
-                (0, 0),
-                "{} step {k}: allocations, frees",
-                kind.name()
-            );
+    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+        for kind in [
+            ControllerKind::Pid,
+            ControllerKind::Lqr,
+            ControllerKind::Se3,
+        ] {
+            let counts = per_step(kind, &tuning, 200, 0);
+            for (k, &(a, f, _)) in counts.iter().enumerate() {
+                assert_eq!(
+                    (a, f),
+                    (0, 0),
+                    "{} ({:?} tuning) step {k}: allocations, frees",
+                    kind.name(),
+                    tuning.kind
+                );
+            }
         }
     }
 }
