@@ -328,13 +328,20 @@ impl Rows {
     }
 }
 
-/// The QP `min sum_a y_a' H y_a + 2 g_a' y_a` s.t. `rows`, by Clarabel.
+/// The QP `min sum_a y_a' H y_a + 2 g_a' y_a` s.t. `rows`: first by the dense active-set
+/// solver (`dense-qp`, cold, accepted only with its KKT certificate or its checked Farkas
+/// certificate of infeasibility, as in the MPC layers, docs/design.md §12.1), which takes a
+/// fraction of a millisecond on these few tens of variables and thousands of rows, against
+/// 5-20 ms for Clarabel; by Clarabel when it certifies neither.
 fn solve_qp(red: &Reduced, rows: &Rows) -> Result<Vec<f64>, SolverStatus> {
     let nz = red.nz();
     let w = 3 * nz;
-    // Clarabel minimises 1/2 y' P y + q' y: P = 2 H (block diagonal), q = 2 g, both scaled
-    // by one constant.
+    // Both minimise 1/2 y' P y + q' y: P = 2 H (block diagonal), q = 2 g, both scaled by one
+    // constant.
     let scale = 1.0 / red.h.amax().max(f64::MIN_POSITIVE);
+    if let Some(answer) = solve_qp_dense(red, rows, scale) {
+        return answer;
+    }
     let mut pcol = vec![0usize];
     let mut prow = Vec::new();
     let mut pval = Vec::new();
@@ -386,6 +393,41 @@ fn solve_qp(red: &Reduced, rows: &Rows) -> Result<Vec<f64>, SolverStatus> {
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
         other => Err(other),
+    }
+}
+
+/// The fast path of [`solve_qp`]: the solution, or infeasibility, when the dense solver
+/// certifies it; `None` otherwise.
+fn solve_qp_dense(
+    red: &Reduced,
+    rows: &Rows,
+    scale: f64,
+) -> Option<Result<Vec<f64>, SolverStatus>> {
+    let nz = red.nz();
+    let w = 3 * nz;
+    let m = rows.len();
+    let mut h = vec![0.0; w * w];
+    for ax in 0..3 {
+        for r in 0..nz {
+            for c in 0..nz {
+                h[(ax * nz + r) * w + ax * nz + c] = 2.0 * scale * red.h[(r, c)];
+            }
+        }
+    }
+    let q: Vec<f64> = (0..3)
+        .flat_map(|ax| red.g[ax].iter().map(move |v| 2.0 * scale * v))
+        .collect();
+    let mut qp = dense_qp::DenseQp::new(w, m);
+    qp.settings_mut().max_iter = 10 * (w + m);
+    qp.set_hessian(&h).ok()?;
+    qp.set_linear(&q).ok()?;
+    qp.set_constraints(&rows.a).ok()?;
+    qp.set_bounds(&vec![f64::NEG_INFINITY; m], &rows.b).ok()?;
+    match qp.solve_cold() {
+        dense_qp::Status::Solved => Some(Ok(qp.x().to_vec())),
+        // Certified by a Farkas combination of the rows, checked from the data.
+        dense_qp::Status::Infeasible => Some(Err(SolverStatus::PrimalInfeasible)),
+        _ => None,
     }
 }
 
