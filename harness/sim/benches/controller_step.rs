@@ -48,6 +48,7 @@ fn main() -> Result<(), String> {
         for kind in ControllerKind::ALL {
             let (mut full, mut att, mut tq) = (Vec::new(), Vec::new(), Vec::new());
             let (mut allocs, mut steps, mut fallbacks) = (0u64, 0u64, 0u64);
+            let (mut att_iter, mut tq_iter, mut att_iter_max) = (0u64, 0u64, 0u32);
             for _ in 0..passes {
                 for sc in Scenario::ALL {
                     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone())
@@ -72,6 +73,9 @@ fn main() -> Result<(), String> {
                             steps += 1;
                         }
                         fallbacks += u64::from(d.attitude.fallbacks + d.torque.fallbacks);
+                        att_iter += u64::from(d.attitude.iterations);
+                        att_iter_max = att_iter_max.max(d.attitude.iterations);
+                        tq_iter += u64::from(d.torque.iterations);
                         full.push(el * 1e6);
                         att.push(d.attitude.solve_time * 1e6);
                         tq.push(d.torque.solve_time * 1e6);
@@ -82,18 +86,22 @@ fn main() -> Result<(), String> {
                 }
             }
             println!(
-                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} | allocations/step {:.2} | fallbacks {}",
+                "{:<8} {:<8} full step p50 {:>7.1} us p99 {:>7.1} us max {:>7.1} min {:>6.1} | attitude p50 {:>7.1} p99 {:>7.1} min {:>6.1} iterations mean {:.1} max {} | torque (3 axes) p50 {:>7.1} p99 {:>7.1} min {:>6.1} iterations mean {:.1} | allocations/step {:.2} | fallbacks {}",
                 tuning.kind.name(),
                 kind.name(),
                 pct(&mut full, 50.0),
                 pct(&mut full, 99.0),
+                pct(&mut full, 100.0),
                 pct(&mut full, 0.0),
                 pct(&mut att, 50.0),
                 pct(&mut att, 99.0),
                 pct(&mut att, 0.0),
+                att_iter as f64 / full.len().max(1) as f64,
+                att_iter_max,
                 pct(&mut tq, 50.0),
                 pct(&mut tq, 99.0),
                 pct(&mut tq, 0.0),
+                tq_iter as f64 / full.len().max(1) as f64,
                 allocs as f64 / steps.max(1) as f64,
                 fallbacks
             );
