@@ -1385,9 +1385,10 @@ fn controller_refuses_inconsistent_parameters_at_exit_initialization() {
             &["attitude horizon 5", "torque horizon 8"],
         ),
         (
-            "model_m = -1",
-            vec![P::R("model_m", -1.0)],
-            &["model_", "-1"],
+            // Each within its declared range (a negative mass is refused by the setter).
+            "T_min = 5.2 above T_max = 5.1",
+            vec![P::R("T_min", 5.2), P::R("T_max", 5.1)],
+            &["T_min < T_max"],
         ),
         (
             "wp3_t = 1.0 (unsorted)",

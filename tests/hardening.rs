@@ -277,13 +277,17 @@ fn plant_beyond_the_plausibility_limits_is_a_divergence() {
         "{:#?}",
         c.lines_since(mark)
     );
+    // An initial state beyond the limits is refused by the setter (declared range).
     let refused_init = m.instantiate("x0");
     refused_init.ok(refused_init.setup(0.0, None), "setup");
     refused_init.ok(refused_init.enter(), "enter");
-    refused_init.set_r("x0", 1e300);
-    let mark = refused_init.mark();
-    let s = refused_init.exit();
-    refused_init.error(s, mark, "exit", &["x0", "implausible"]);
+    refused(
+        &refused_init,
+        "x0 = 1e300",
+        &["x0", "[-1000000, 1000000]"],
+        || refused_init.set_real(&[m.vr("x0")], &[1e300]),
+    );
+    refused_init.ok(refused_init.exit(), "exit with the start values");
 }
 
 /// What is forged, the parameter set first, the bytes replaced, by what, the needles of the error.
@@ -340,15 +344,7 @@ fn forged_controller_states_are_refused_as_the_setters_refuse() {
             c.ok(s, "fmi2DeSerializeFMUstate (the checksum is valid)");
             let mark = c.mark();
             let s = quick(what, || c.set_state(forged));
-            if !initialized && what.starts_with("psi") {
-                // The setter takes a NaN psi_ref_const too: ExitInitializationMode refuses it.
-                c.ok(s, what);
-                c.free_state(forged);
-                let mark = c.mark();
-                let s = quick("exit", || c.exit());
-                c.error(s, mark, what, needles);
-                continue;
-            }
+            // Before initialization too: a NaN parameter is refused on restore as by the setter.
             c.error(s, mark, what, needles);
             c.free_state(forged);
             // Nothing was taken: the instance goes on (or initializes) as before.
@@ -418,4 +414,311 @@ fn a_component_of_the_other_fmu_is_refused() {
     // Both are still alive and work.
     c.step_ok(0);
     p.step_ok(0);
+}
+
+// ---- the same behaviour in every FMI tool ---------------------------------------------------
+
+use model_description::{Variability, VariableKind};
+
+/// The declared `(min, max)` of a Real variable.
+fn declared_range(m: &Model, name: &str) -> (Option<f64>, Option<f64>) {
+    let d = m.fmu.model_description();
+    let v = d
+        .variable(name)
+        .unwrap_or_else(|| panic!("{}: no variable {name}", m.name));
+    match &v.kind {
+        VariableKind::Real(r) => (r.min, r.max),
+        other => panic!("{name} is not a Real: {other:?}"),
+    }
+}
+
+#[test]
+fn physical_real_parameters_are_declared_with_a_range_and_refused_outside_it() {
+    // (FMU, parameter, declared min, declared max): the vehicle's parameters on both FMUs (the
+    // controller's as model_*), the initial state, the wind, the bounds and weights.
+    let vehicle = [
+        ("m", 1e-3, 1e3),
+        ("g", 1e-3, 1e2),
+        ("KT", 1e-12, 1.0),
+        ("b", 1e-15, 1.0),
+        ("L", 1e-3, 1e2),
+        ("Ixx", 1e-9, 1e3),
+        ("Iyy", 1e-9, 1e3),
+        ("Izz", 1e-9, 1e3),
+        ("C_D", 0.0, 1e2),
+        ("rho", 0.0, 1e2),
+        ("Ax", 0.0, 1e3),
+        ("Az", 0.0, 1e3),
+        ("w_max", 1.0, 1e6),
+    ];
+    let plant_only = [
+        ("x0", -1e6, 1e6),
+        ("vz0", -1e3, 1e3),
+        ("psi0", -1e6, 1e6),
+        ("r0", -1e3, 1e3),
+        ("wind_vmax", 0.0, 1e3),
+        ("wind_d", 1e-6, 1e6),
+        ("wind_intensity", 0.0, 1e3),
+        ("internal_step", 1e-6, 1e-3),
+    ];
+    let controller_only = [
+        ("att_angle_max", 1e-6, std::f64::consts::FRAC_PI_2),
+        ("tq_dangle_max", 1e-9, std::f64::consts::PI),
+        ("T_min", 0.0, 1e4),
+        ("T_max", 1e-6, 1e4),
+        ("dT_max", 1e-9, 1e4),
+        ("taup_max", 1e-9, 1e6),
+        ("dtaup_max", 1e-9, 1e6),
+        ("slack_weight", 1e-9, 1e12),
+        ("att_Qx_1", 0.0, 1e12),
+        ("tq_Qdu_3", 0.0, 1e12),
+        ("T_prev0", 1e-6, 1e4),
+        ("psi_ref_const", -1e6, 1e6),
+    ];
+    let model_names: Vec<(String, f64, f64)> = vehicle
+        .iter()
+        .map(|(n, lo, hi)| (format!("model_{n}"), *lo, *hi))
+        .collect();
+    let plant: Vec<(String, f64, f64)> = vehicle
+        .iter()
+        .chain(&plant_only)
+        .map(|(n, lo, hi)| (n.to_string(), *lo, *hi))
+        .collect();
+    let controller: Vec<(String, f64, f64)> = model_names
+        .into_iter()
+        .chain(
+            controller_only
+                .iter()
+                .map(|(n, lo, hi)| (n.to_string(), *lo, *hi)),
+        )
+        .collect();
+    for (fmu, params) in [(PLANT, plant), (CONTROLLER, controller)] {
+        let m = Model::open(fmu);
+        let c = m.instantiate("ranges");
+        c.ok(c.setup(0.0, Some(10.0)), "setup");
+        c.ok(c.enter(), "enter");
+        for (name, lo, hi) in &params {
+            assert_eq!(
+                declared_range(&m, name),
+                (Some(*lo), Some(*hi)),
+                "{fmu}: declared range of {name}"
+            );
+            let range = format!("[{lo}, {hi}]");
+            let below = if *lo > 0.0 { -lo } else { lo - 1.0 };
+            for bad in [below, hi * 2.0 + 1.0, f64::NAN, f64::INFINITY] {
+                let line = quick(name, || {
+                    refused(&c, name, &[&format!("'{name}'"), &range], || {
+                        c.set_real(&[m.vr(name)], &[bad])
+                    })
+                });
+                assert!(line.contains("fmi2SetReal"), "{line}");
+            }
+            // Both ends are accepted (FMI's bounds are inclusive) and the last value stays.
+            c.set_r(name, *lo);
+            c.set_r(name, *hi);
+            assert_eq!(c.get_r(name), *hi, "{fmu}: {name}");
+        }
+    }
+    // m = 0 and a negative mass are refused by the setter now, not only at initialization.
+    let m = Model::open(PLANT);
+    let c = m.instantiate("m = 0");
+    c.ok(c.setup(0.0, Some(10.0)), "setup");
+    c.ok(c.enter(), "enter");
+    for bad in [0.0, -0.5] {
+        refused(&c, "m", &["'m'", "below min 0.001"], || {
+            c.set_real(&[m.vr("m")], &[bad])
+        });
+    }
+    c.ok(c.exit(), "exit with the default mass");
+}
+
+#[test]
+fn a_non_finite_unbounded_parameter_is_refused_by_the_setter_and_on_restore() {
+    // wind_dir_x has no physical range (the constant wind normalises any nonzero vector).
+    let m = Model::open(PLANT);
+    assert_eq!(declared_range(&m, "wind_dir_x"), (None, None));
+    let c = m.instantiate("wind_dir_x");
+    c.ok(c.setup(0.0, Some(10.0)), "setup");
+    c.ok(c.enter(), "enter");
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        refused(&c, "wind_dir_x", &["'wind_dir_x'", "finite"], || {
+            c.set_real(&[m.vr("wind_dir_x")], &[bad])
+        });
+    }
+    c.set_r("wind_dir_x", 0.4375);
+    c.ok(c.exit(), "exit");
+    c.step_ok(0);
+    let st = c.get_state();
+    let blob = forge(
+        &c.serialize(st),
+        &0.4375f64.to_le_bytes(),
+        &f64::NAN.to_le_bytes(),
+    );
+    c.free_state(st);
+    let (s, forged) = c.deserialize(&blob);
+    c.ok(s, "fmi2DeSerializeFMUstate (the checksum is valid)");
+    refused(
+        &c,
+        "restore wind_dir_x = NaN",
+        &["wind_dir_x", "finite"],
+        || c.set_state(forged),
+    );
+    c.free_state(forged);
+    assert_eq!(c.get_r("wind_dir_x"), 0.4375, "the instance is unchanged");
+    c.step_ok(1);
+}
+
+#[test]
+fn controller_outputs_are_discrete_and_plant_outputs_continuous() {
+    for (fmu, expected) in [
+        (CONTROLLER, Variability::Discrete),
+        (PLANT, Variability::Continuous),
+    ] {
+        let m = Model::open(fmu);
+        let d = m.fmu.model_description();
+        let reals: Vec<_> = d
+            .model_variables
+            .iter()
+            .filter(|v| v.causality == Causality::Output)
+            .filter(|v| matches!(v.kind, VariableKind::Real(_)))
+            .collect();
+        assert!(reals.len() >= 23, "{fmu}: {} Real outputs", reals.len());
+        for v in reals {
+            assert_eq!(v.effective_variability(), expected, "{fmu}: {}", v.name);
+        }
+    }
+}
+
+/// The lines of category `logInfo` in `lines`.
+fn info_lines(lines: &[LogLine]) -> Vec<String> {
+    lines
+        .iter()
+        .filter(|l| l.category == "logInfo")
+        .inspect(|l| assert_eq!(l.status, OK, "{l:?}"))
+        .map(|l| l.message.clone())
+        .collect()
+}
+
+#[test]
+fn exit_initialization_logs_what_the_fmu_runs_at_info_level() {
+    let on = [c"logInfo".as_ptr()];
+    // The controller: which controller, which tuning, the key settings and the overrides.
+    let m = Model::open(CONTROLLER);
+    let c = m.instantiate("info");
+    // SAFETY: a live component and one valid category string.
+    let s = unsafe { (m.f.set_debug_logging)(c.c, FMI2_TRUE, 1, on.as_ptr()) };
+    c.ok(s, "fmi2SetDebugLogging(logInfo)");
+    c.initialize(&[
+        P::I("controller", 2),
+        P::I("tuning", 2),
+        P::R("dT_max", 0.004),
+    ]);
+    let lines = info_lines(&c.env.lines());
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    for needle in [
+        "controller = mpc_dob",
+        "tuning = paper",
+        "att_Np = 10",
+        "tq_Np = 8",
+        "sample_period = 0.01 s",
+        "overridden: dT_max = 0.004",
+        "5 waypoints from t = 0 to 10 s",
+        "model_m = 0.5 kg",
+    ] {
+        assert!(lines[0].contains(needle), "{needle} not in {}", lines[0]);
+    }
+    // The plant: which wind model with its settings.
+    let m = Model::open(PLANT);
+    let c = m.instantiate("info");
+    // SAFETY: as above.
+    let s = unsafe { (m.f.set_debug_logging)(c.c, FMI2_TRUE, 1, on.as_ptr()) };
+    c.ok(s, "fmi2SetDebugLogging(logInfo)");
+    c.initialize(&[P::I("wind_model", 3)]);
+    let lines = info_lines(&c.env.lines());
+    assert_eq!(lines.len(), 1, "{lines:#?}");
+    for needle in [
+        "wind_model = gust",
+        "peak 6.944444444444445 m/s",
+        "m = 0.5 kg",
+        "internal_step = 0.001 s",
+    ] {
+        assert!(lines[0].contains(needle), "{needle} not in {}", lines[0]);
+    }
+    // Status-OK messages follow the logging settings (FMI 2.0): none with logging off.
+    let c = m.instantiate("quiet");
+    c.initialize(&[]);
+    assert!(info_lines(&c.env.lines()).is_empty());
+}
+
+#[test]
+fn writing_every_start_value_keeps_the_selected_tuning() {
+    // As fmpy and many importers do: every parameter's start value written before
+    // initialization, in any order around `tuning`; a start value is not an override.
+    let m = Model::open(CONTROLLER);
+    let d = m.fmu.model_description();
+    let starts: Vec<P> = d
+        .model_variables
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter && v.name != "tuning")
+        .filter_map(|v| match &v.kind {
+            VariableKind::Real(r) => r.start.map(|s| P::R(leak(&v.name), s)),
+            VariableKind::Integer(i) => i.start.map(|s| P::I(leak(&v.name), s)),
+            VariableKind::Enumeration(e) => e.start.map(|s| P::I(leak(&v.name), s)),
+            _ => None,
+        })
+        .collect();
+    assert!(starts.len() > 100, "{} start values", starts.len());
+    let probes = ["att_Np", "tq_Np", "T_min", "dT_max", "att_Qx_1", "tq_Qu_1"];
+    let read = |c: &Comp<'_>| -> Vec<f64> {
+        probes
+            .iter()
+            .map(|n| match *n {
+                "att_Np" | "tq_Np" => f64::from(c.get_i(n)),
+                _ => c.get_r(n),
+            })
+            .collect()
+    };
+    let only_tuning = m.instantiate("only tuning");
+    only_tuning.initialize(&[P::I("tuning", 2)]);
+    let paper = read(&only_tuning);
+    assert_eq!(paper[..2], [10.0, 8.0], "the paper's horizons");
+    let reference: Vec<Vec<u64>> = (0..20)
+        .map(|k| {
+            only_tuning.step_ok(k);
+            only_tuning.record(&m.outputs())
+        })
+        .collect();
+    for tuning_first in [true, false] {
+        let c = m.instantiate("every start value");
+        c.ok(c.setup(0.0, Some(10.0)), "setup");
+        c.ok(c.enter(), "enter");
+        if tuning_first {
+            c.set_i("tuning", 2);
+        }
+        c.set_params(&starts);
+        if !tuning_first {
+            c.set_i("tuning", 2);
+        }
+        c.ok(c.exit(), "exit");
+        assert_eq!(read(&c), paper, "tuning first: {tuning_first}");
+        for (k, row) in reference.iter().enumerate() {
+            c.step_ok(k);
+            assert_eq!(
+                &c.record(&m.outputs()),
+                row,
+                "step {k}, tuning first: {tuning_first}"
+            );
+        }
+    }
+    // A value other than the start value still overrides the tuning.
+    let c = m.instantiate("override");
+    c.initialize(&[P::I("tuning", 2), P::R("dT_max", 0.004), P::I("att_Np", 12)]);
+    let got = read(&c);
+    assert_eq!((got[0], got[3]), (12.0, 0.004));
+    assert_eq!(got[2], paper[2], "T_min stays the paper's");
+}
+
+/// A `&'static str` for a parameter name (the test's `P` holds static names).
+fn leak(s: &str) -> &'static str {
+    Box::leak(s.to_string().into_boxed_str())
 }

@@ -141,14 +141,90 @@ def test_each_instance_gets_its_own_log_lines(controller_fmu, plant_fmu):
         for s in (ctrl, plant):
             s.setup_experiment(0.0, 10.0)
             s.enter_initialization_mode()
-        ctrl.set_value("model_m", -1.0)
-        with pytest.raises(CosimError, match=r"^QuadController: exitInitializationMode failed: .*model_"):
+        # Each value within its declared range, together inconsistent: refused at exit.
+        ctrl.set_value("T_min", 5.2)
+        ctrl.set_value("T_max", 5.1)
+        with pytest.raises(CosimError, match=r"^QuadController: exitInitializationMode failed: .*T_min < T_max"):
             ctrl.exit_initialization_mode()
         assert plant.log == []
-        plant.set_value("m", -1.0)
-        with pytest.raises(CosimError, match=r"^Quadcopter: exitInitializationMode failed: .*'m'"):
-            plant.exit_initialization_mode()
+        with pytest.raises(CosimError, match=r"^Quadcopter: setReal\(m\) failed: .*'m'.*below min"):
+            plant.set_value("m", -1.0)
         assert len(ctrl.log) == 1
     finally:
         ctrl.close()
         plant.close()
+
+
+# Wall-clock outputs differ from run to run by nature; every other output is compared exactly.
+WALL_CLOCK = ("att_solve_time", "tq_solve_time", "step_time")
+
+
+def _outputs(fmu) -> list:
+    md = fmpy.read_model_description(str(fmu))
+    return [v.name for v in md.modelVariables if v.causality == "output" and v.name not in WALL_CLOCK]
+
+
+def test_every_start_value_written_keeps_tuning_paper(controller_fmu):
+    """Issue 12: fmpy writing all ~111 start values before initialization (as many importers do)
+    with tuning = paper runs the paper tuning: exactly the outputs of setting only tuning = paper.
+    A start value is not an override (docs/fmu-interface.md, "Tuning and overrides")."""
+    paper = int(enum_value(controller_fmu, "tuning", "paper"))
+    every = {k: v for k, v in starts(controller_fmu).items() if k != "tuning"}
+    md = fmpy.read_model_description(str(controller_fmu))
+    parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    assert len(every) > 100 and set(every) <= parameters | {v.name for v in md.modelVariables
+                                                             if v.causality == "input"}
+    outputs = _outputs(controller_fmu)
+    kw = dict(stop_time=0.5, output_interval=H, output=outputs)
+    only = fmpy.simulate_fmu(str(controller_fmu), start_values={"tuning": paper}, **kw)
+    written = fmpy.simulate_fmu(str(controller_fmu), start_values={**every, "tuning": paper}, **kw)
+    assert len(only) == len(written) == 51
+    for name in outputs:
+        assert np.array_equal(only[name], written[name]), name
+    # The paper tuning really runs: its horizons and bounds are read back, whatever order the
+    # values come in (tuning first or last).
+    from quadfmu.fmu import Slave
+    from quadfmu.metrics import BOUND_PARAMETERS, PAPER_BOUNDS
+
+    for tuning_first in (True, False):
+        s = Slave(str(controller_fmu))
+        try:
+            s.setup_experiment(0.0, 10.0)
+            s.enter_initialization_mode()
+            if tuning_first:
+                s.set_value("tuning", paper)
+            for name, value in every.items():
+                s.set_value(name, value)
+            if not tuning_first:
+                s.set_value("tuning", paper)
+            s.exit_initialization_mode()
+            assert {k: s.get_value(p) for k, p in BOUND_PARAMETERS.items()} == PAPER_BOUNDS.as_dict()
+            assert (s.get_value("att_Np"), s.get_value("tq_Np")) == (10, 8)
+        finally:
+            s.close()
+
+
+def test_a_value_other_than_the_start_still_overrides_the_tuning(controller_fmu):
+    paper = int(enum_value(controller_fmu, "tuning", "paper"))
+    every = {k: v for k, v in starts(controller_fmu).items() if k != "tuning"}
+    outputs = _outputs(controller_fmu)
+    kw = dict(stop_time=0.5, output_interval=H, output=outputs)
+    only = fmpy.simulate_fmu(str(controller_fmu), start_values={"tuning": paper}, **kw)
+    bumped = {**every, "tuning": paper, "dT_max": 2 * every["dT_max"], "att_Np": 12}
+    changed = fmpy.simulate_fmu(str(controller_fmu), start_values=bumped, **kw)
+    assert not np.array_equal(only["T"], changed["T"]), "dT_max and att_Np must change the command"
+    from quadfmu.fmu import Slave
+
+    s = Slave(str(controller_fmu))
+    try:
+        s.setup_experiment(0.0, 10.0)
+        s.enter_initialization_mode()
+        for name, value in bumped.items():
+            s.set_value(name, value)
+        s.exit_initialization_mode()
+        assert s.get_value("dT_max") == 2 * every["dT_max"]
+        assert s.get_value("att_Np") == 12
+        # The untouched ones stay the paper's.
+        assert s.get_value("tq_Np") == 8
+    finally:
+        s.close()

@@ -12,12 +12,13 @@
 
 use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+    Variability,
 };
 use quad_controller::build::{build_controller_with_delay, reference_for};
 use quad_controller::{
     Controller, ControllerKind, Diagnostics, RefSample, Reference, Tuning, TuningKind,
 };
-use quad_fmi::{Naming, Role, declare, declare_outputs, sentence};
+use quad_fmi::{Naming, Role, declare, declare_outputs, no_range, params_range, sentence};
 use quad_model::mixer::rotor_speeds;
 use quad_model::{Fields, QuadParams, State, Wrench};
 use serde::{Deserialize, Serialize};
@@ -67,6 +68,51 @@ struct Snapshot {
     /// The settings the controller was built from and its dynamic state, if initialized.
     built: Option<(Settings, Vec<f64>)>,
     out: Outputs,
+}
+
+impl Built {
+    /// One line for the log: the controller, the tuning and the key settings it runs with.
+    fn describe(&self) -> String {
+        let s = &self.settings;
+        let t = &self.tuning;
+        let overridden: Vec<String> = Tuning::FIELDS
+            .iter()
+            .flat_map(|f| f.elements())
+            .zip(&s.overrides)
+            .filter_map(|(e, v)| v.map(|v| format!("{} = {v}", e.name)))
+            .chain(
+                TUNING_COUNTS
+                    .iter()
+                    .zip(s.counts)
+                    .filter_map(|((name, ..), n)| n.map(|n| format!("{name} = {n}"))),
+            )
+            .collect();
+        let n = s.n_waypoints.max(0) as usize;
+        let times = &s.waypoints[..n.min(s.waypoints.len())];
+        format!(
+            "runs controller = {} with tuning = {} (att_Np = {}, tq_Np = {}, sample_period = {} s, \
+             T in [{}, {}] N; overridden: {}); reference: {n} waypoints from t = {} to {} s, \
+             spline degree {}; model_m = {} kg, T_prev0 = {} N, input_delay = {}",
+            self.ctrl.kind().name(),
+            t.kind.name(),
+            t.attitude.np,
+            t.torque.np,
+            t.dt,
+            t.attitude.t_min,
+            t.attitude.t_max,
+            if overridden.is_empty() {
+                "none".to_string()
+            } else {
+                overridden.join(", ")
+            },
+            times.first().map_or(f64::NAN, |w| w[3]),
+            times.last().map_or(f64::NAN, |w| w[3]),
+            s.spline_degree,
+            s.model.m,
+            s.t_prev0,
+            s.input_delay,
+        )
+    }
 }
 
 /// The first element of `v` that is not finite: its name (with `suffix`) and value.
@@ -175,23 +221,11 @@ impl Model for QuadControllerFmu {
         })
     }
 
-    fn start_values_applied(&mut self) {
-        // The start values are the default tuning's; only the master's own sets override.
-        self.s.overrides.iter_mut().for_each(|o| *o = None);
-        self.s.counts = [None; 3];
-    }
-
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
         let built = Self::build(&self.s)?;
         self.out = Self::resting_outputs(&self.s, &built.reference, built.reference.t_start());
-        log.debug(
-            "logFmiCalls",
-            &format!(
-                "built {} with the {} tuning",
-                built.ctrl.kind().name(),
-                built.tuning.kind.name()
-            ),
-        );
+        // Some tools cannot set enumerations (docs/fmu-interface.md): say what runs.
+        log.info(&built.describe());
         self.built = Some(built);
         Ok(())
     }
@@ -320,15 +354,25 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         |m| &m.s.input,
         |m| &mut m.s.input,
         &defaults.input,
+        // Measurements beyond the plausibility limits are refused at fmi2DoStep, with the step.
+        no_range,
     );
     let command = Naming {
         describe: |d| format!("{} command (plant input)", sentence(d)),
         ..Naming::PLAIN
     };
-    declare_outputs(&mut b, Wrench::FIELDS, command, |m| m.out.cmd);
+    // Every output changes only at the controller's samples: discrete (docs/fmu-interface.md).
+    declare_outputs(
+        &mut b,
+        Wrench::FIELDS,
+        command,
+        Variability::Discrete,
+        |m| m.out.cmd,
+    );
     for i in 0..4 {
         b.real(&format!("w{}_cmd", i + 1), move |m: &M| m.out.w_cmd[i])
             .output()
+            .discrete()
             .unit("rad/s")
             .description(format!(
                 "Rotor {} speed of the command through the mixer, clamped",
@@ -339,8 +383,20 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         suffix: "_ref",
         ..Naming::PLAIN
     };
-    declare_outputs(&mut b, RefSample::FIELDS, reference, |m| m.out.reference);
-    declare_outputs(&mut b, Diagnostics::FIELDS, Naming::PLAIN, |m| m.out.diag);
+    declare_outputs(
+        &mut b,
+        RefSample::FIELDS,
+        reference,
+        Variability::Discrete,
+        |m| m.out.reference,
+    );
+    declare_outputs(
+        &mut b,
+        Diagnostics::FIELDS,
+        Naming::PLAIN,
+        Variability::Discrete,
+        |m| m.out.diag,
+    );
     let layer_outputs: [IntOutput; 4] = [
         ("att_iterations", "Iterations of the attitude solve", |d| {
             d.attitude.iterations as i32
@@ -388,18 +444,23 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     )
     .parameter()
     .description("Defaults of every bound and weight below");
+    // A tuning-dependent parameter set to its declared start value (the default tuning's) is
+    // not an override: it keeps the selected tuning's value. So a tool that writes every start
+    // value before initialization (fmpy, many importers) cannot silently undo `tuning = paper`
+    // (docs/fmu-interface.md, "Tuning and overrides").
     let default_tuning = Tuning::default_tuning();
     for (k, (name, desc, get, _, (lo, hi))) in TUNING_COUNTS.into_iter().enumerate() {
+        let start = get(&default_tuning) as i32;
         b.integer(name, move |m: &M| {
             m.s.counts[k].unwrap_or_else(|| get(&m.s.effective_tuning()) as i32)
         })
         .parameter()
-        .start(get(&default_tuning) as i32)
+        .start(start)
         .min(lo)
         .max(hi)
         .description(desc)
         .setter(move |m: &mut M, v| {
-            m.s.counts[k] = Some(v);
+            m.s.counts[k] = (v != start).then_some(v);
             Ok(())
         });
     }
@@ -408,16 +469,17 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         for e in f.elements() {
             let (i, k) = (e.index, slot);
             slot += 1;
+            let start = (f.get)(&default_tuning, i);
             let v = b
                 .real_field(
                     &e.name,
                     |m: &M| &m.s,
                     |m| &mut m.s,
                     move |s| (f.get)(&s.effective_tuning(), i),
-                    move |s, v| s.overrides[k] = Some(v),
+                    move |s, v| s.overrides[k] = (!settings::is_start(v, start)).then_some(v),
                 )
                 .parameter()
-                .start((f.get)(&default_tuning, i))
+                .start(start)
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
                 .description(sentence(&e.description));
@@ -441,6 +503,7 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         |m| &m.s.model,
         |m| &mut m.s.model,
         &defaults.model,
+        params_range,
     );
 
     // The reference.
@@ -505,12 +568,16 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     )
     .parameter()
     .start(defaults.psi_ref)
+    .min(-quad_model::state::limits::ANGLE)
+    .max(quad_model::state::limits::ANGLE)
     .unit("rad")
     .display_unit("deg")
     .description("Constant yaw reference");
     b.real_field("T_prev0", |m: &M| &m.s, |m| &mut m.s, |s| s.t_prev0, |s, v| s.t_prev0 = v)
         .parameter()
         .start(defaults.t_prev0)
+        .min(settings::T_PREV0_RANGE.0)
+        .max(settings::T_PREV0_RANGE.1)
         .unit("N")
         .description("Thrust applied before the start: the hover that holds the vehicle at rest (default: m g of the default plant). Set it to the plant's m g when the plant's mass differs; the controller's model_m need not know it");
     b.build()

@@ -74,17 +74,47 @@ pub(crate) const TUNING_COUNTS: [TuningCount; 3] = [
     ),
 ];
 
-/// The declared range of a Real tunable of `Tuning::FIELDS`, by name, if it has one.
+/// Declared range of `T_prev0` (N): a thrust, > 0.
+pub(crate) const T_PREV0_RANGE: (f64, f64) = (1e-6, MAX_THRUST);
+/// Largest thrust bound (N): far above any quadcopter, far below overflow.
+const MAX_THRUST: f64 = 1e4;
+/// Largest weight of the MPC costs.
+const MAX_WEIGHT: f64 = 1e12;
+
+/// The declared range of a Real tunable of `Tuning::FIELDS`, by name: every bound and weight
+/// has one (docs/fmu-interface.md, "Limits"). FMI's bounds are inclusive: a bound that must be
+/// positive gets a small positive minimum; `Tuning::validate` checks the rules between them
+/// (`T_min < T_max`, `replan_rearm < replan_err`).
 pub(crate) fn tunable_range(name: &str) -> Option<(f64, f64)> {
-    match name {
-        "sample_period" => Some(SAMPLE_PERIOD_RANGE),
+    use std::f64::consts::{FRAC_PI_2, PI};
+    Some(match name {
+        "sample_period" => SAMPLE_PERIOD_RANGE,
+        // Tilt bounds below 90 degrees; per-step changes up to half a turn.
+        "att_angle_max" | "tq_angle_max" => (1e-6, FRAC_PI_2),
+        "att_dangle_max" | "tq_dangle_max" | "tq_dpsi_max" => (1e-9, PI),
+        "T_min" => (0.0, MAX_THRUST),
+        "T_max" => (1e-6, MAX_THRUST),
+        "dT_max" => (1e-9, MAX_THRUST),
+        "taup_max" | "dtaup_max" => (1e-9, 1e6),
+        "slack_weight" => (1e-9, MAX_WEIGHT),
         // The joining reference's switches and lengths (docs/design.md §4.6); Tuning::validate
         // checks the finer rules (join_start exactly 0 or 1, join_share above 0).
-        "join_start" | "join_share" => Some((0.0, 1.0)),
-        "replan_err" | "replan_rearm" => Some((0.0, 1e3)),
-        "replan_cooldown" => Some((0.0, 1e4)),
-        _ => None,
-    }
+        "join_start" | "join_share" => (0.0, 1.0),
+        "replan_err" | "replan_rearm" => (0.0, 1e3),
+        "replan_cooldown" => (0.0, 1e4),
+        // The weights of Table 2: att_Qx_1 .. tq_Qtx_6.
+        w if w.starts_with("att_Q") || w.starts_with("tq_Q") => (0.0, MAX_WEIGHT),
+        _ => return None,
+    })
+}
+
+/// Whether `v` is a tuning parameter's declared start value `start` (the default tuning's
+/// value), bitwise but for the sign of zero: what a tool that read the start from the
+/// modelDescription writes back (its text round-trips). Such a write is not an override
+/// (docs/fmu-interface.md, "Tuning and overrides"); any other value is, even one a rounding
+/// away, so that an explicit value is always used exactly.
+pub(crate) fn is_start(v: f64, start: f64) -> bool {
+    v == start
 }
 
 /// `Err` naming the parameter and the range unless `lo <= v <= hi` (NaN fails).

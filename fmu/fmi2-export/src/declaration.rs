@@ -12,7 +12,7 @@ use crate::hash;
 
 /// Categories every FMU built with this crate declares, in this order, before the model's own.
 /// Errors and warnings are logged whatever the settings; the others only when enabled.
-pub const STANDARD_LOG_CATEGORIES: [(&str, &str); 6] = [
+pub const STANDARD_LOG_CATEGORIES: [(&str, &str); 7] = [
     (
         "logStatusWarning",
         "Messages with status fmi2Warning (always logged)",
@@ -28,6 +28,10 @@ pub const STANDARD_LOG_CATEGORIES: [(&str, &str); 6] = [
     (
         "logStatusFatal",
         "Messages with status fmi2Fatal (always logged)",
+    ),
+    (
+        "logInfo",
+        "What the model runs (status fmi2OK), logged once at fmi2ExitInitializationMode",
     ),
     (
         "logFmiCalls",

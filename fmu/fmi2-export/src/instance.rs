@@ -633,7 +633,7 @@ impl<M: Model> Instance<M> {
             let Value::Real(r) = &v.value else {
                 unreachable!("the Real table holds Real variables")
             };
-            if let Err(e) = check_bounds(x, r.min, r.max) {
+            if let Err(e) = check_real(v, x, r.min, r.max) {
                 return self.refuse(&format!("{F}: {} = {x} refused: {e}", v.describe()));
             }
             let set = r.set.as_ref().expect("settable() checked the setter");
@@ -817,7 +817,7 @@ impl<M: Model> Instance<M> {
 fn check_declared<M: Model>(decl: &Declaration<M>, model: &M) -> Result<(), String> {
     for v in decl.variables() {
         let checked = match &v.value {
-            Value::Real(r) if r.set.is_some() => check_bounds((r.get)(model), r.min, r.max)
+            Value::Real(r) if r.set.is_some() => check_real(v, (r.get)(model), r.min, r.max)
                 .map_err(|e| format!("{} = {}: {e}", v.describe(), (r.get)(model))),
             Value::Integer(i) if i.set.is_some() => check_bounds((i.get)(model), i.min, i.max)
                 .map_err(|e| format!("{} = {}: {e}", v.describe(), (i.get)(model))),
@@ -862,6 +862,33 @@ fn new_model<M: Model>(
     Ok(model)
 }
 
+/// A Real value `v` may take through its setter or a restored FMU state: within the declared
+/// min/max and, for a parameter, finite (an unbounded parameter would otherwise carry a NaN
+/// into `fmi2ExitInitializationMode` or a restored state). A non-finite input is the model's
+/// to judge (at the step).
+fn check_real<M>(
+    v: &Variable<M>,
+    x: f64,
+    min: Option<f64>,
+    max: Option<f64>,
+) -> Result<(), String> {
+    if v.causality() == Causality::Parameter && !x.is_finite() {
+        return Err(format!(
+            "a parameter must be finite{}",
+            range_text(min, max)
+        ));
+    }
+    check_bounds(x, min, max)
+}
+
+/// ` (declared range [lo, hi])` when both bounds are declared, else empty.
+fn range_text<T: std::fmt::Display>(min: Option<T>, max: Option<T>) -> String {
+    match (min, max) {
+        (Some(lo), Some(hi)) => format!(" (declared range [{lo}, {hi}])"),
+        _ => String::new(),
+    }
+}
+
 // `!(a <= b)` on purpose: NaN must fail every bound.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check_bounds<T: PartialOrd + std::fmt::Display + Copy>(
@@ -870,10 +897,7 @@ fn check_bounds<T: PartialOrd + std::fmt::Display + Copy>(
     max: Option<T>,
 ) -> Result<(), String> {
     // Written so that NaN fails whenever a bound exists.
-    let range = || match (min, max) {
-        (Some(lo), Some(hi)) => format!(" (declared range [{lo}, {hi}])"),
-        _ => String::new(),
-    };
+    let range = || range_text(min, max);
     if let Some(lo) = min
         && !(x >= lo)
     {

@@ -68,6 +68,13 @@ impl Logger {
         self.log(Status::Ok, category, message);
     }
 
+    /// An information message (status OK) in category `logInfo`: what the model runs, once at
+    /// `fmi2ExitInitializationMode`. Passed on when `logInfo` (or `logAll`) is enabled, as
+    /// every status-OK message.
+    pub fn info(&self, message: &str) {
+        self.log(Status::Ok, "logInfo", message);
+    }
+
     /// Always logged, category `logStatusWarning`.
     pub fn warning(&self, message: &str) {
         self.emit(Status::Warning, "logStatusWarning", message);

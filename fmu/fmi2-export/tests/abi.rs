@@ -1249,3 +1249,74 @@ fn the_logger_always_gets_the_percent_s_format() {
     let name = CString::new("x").unwrap();
     drop(name);
 }
+
+/// FNV-1a 64, the checksum that ends a serialized FMU state (docs/fmi.md §11).
+fn fnv1a_64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[test]
+fn a_non_finite_parameter_is_refused_by_the_setter_and_on_restore() {
+    // `gain` has no declared range and a setter that takes anything: the layer refuses NaN and
+    // the infinities itself, before fmi2ExitInitializationMode can meet them.
+    let f = Fmu::new("nan-param");
+    assert_eq!(f.setup(0.0, None), Status::Ok);
+    assert_eq!(f.enter(), Status::Ok);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(f.set_real("gain", bad), Status::Error, "{bad}");
+        f.env.expect(&[
+            "fmi2SetReal",
+            "'gain'",
+            "refused",
+            "a parameter must be finite",
+        ]);
+        assert_eq!(f.real("gain"), 2.0, "the refused value was not applied");
+    }
+    assert_eq!(f.exit(), Status::Ok);
+
+    // A forged state (valid checksum) with gain = NaN is refused on restore, as the setter
+    // refuses it, and the instance is unchanged.
+    assert_eq!(f.set_real("gain", 1.25), Status::Ok);
+    let mut state: Fmi2FmuState = std::ptr::null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(f.c, &mut state) }, Status::Ok);
+    let mut size = 0usize;
+    assert_eq!(
+        unsafe { fmi2SerializedFMUstateSize(f.c, state, &mut size) },
+        Status::Ok
+    );
+    let mut blob = vec![0u8; size];
+    assert_eq!(
+        unsafe { fmi2SerializeFMUstate(f.c, state, blob.as_mut_ptr().cast(), size) },
+        Status::Ok
+    );
+    let (from, to) = (1.25f64.to_le_bytes(), f64::NAN.to_le_bytes());
+    let body = &mut blob[..size - 8];
+    let at = body
+        .windows(8)
+        .position(|w| w == from)
+        .expect("gain in the blob");
+    body[at..at + 8].copy_from_slice(&to);
+    let sum = fnv1a_64(&blob[..size - 8]);
+    blob[size - 8..].copy_from_slice(&sum.to_le_bytes());
+    let mut forged: Fmi2FmuState = std::ptr::null_mut();
+    assert_eq!(
+        unsafe { fmi2DeSerializeFMUstate(f.c, blob.as_ptr().cast(), size, &mut forged) },
+        Status::Ok,
+        "the blob is well formed: {:?}",
+        f.env.messages()
+    );
+    assert_eq!(f.set_real("gain", 3.0), Status::Ok);
+    assert_eq!(unsafe { fmi2SetFMUstate(f.c, forged) }, Status::Error);
+    f.env.expect(&[
+        "fmi2SetFMUstate",
+        "'gain'",
+        "a parameter must be finite",
+        "the instance is unchanged",
+    ]);
+    assert_eq!(f.real("gain"), 3.0);
+    for mut s in [state, forged] {
+        assert_eq!(unsafe { fmi2FreeFMUstate(f.c, &mut s) }, Status::Ok);
+    }
+}

@@ -11,8 +11,9 @@
 
 use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
+    Variability,
 };
-use quad_fmi::{Naming, Role, declare, declare_outputs};
+use quad_fmi::{Naming, Role, declare, declare_outputs, no_range, params_range, state_range};
 use quad_model::mixer::{mix, rotor_speeds};
 use quad_model::{Field, Fields, QuadParams, State, Wrench, field};
 use quad_plant::{Applied, Plant, Wind, WindKind, WindModel};
@@ -59,6 +60,18 @@ impl Fields for WindSettings {
     ];
 }
 
+/// The declared ranges of the wind parameters (the direction has none: the constant wind
+/// normalises it, any finite vector but zero works).
+fn wind_range(name: &str) -> Option<(f64, f64)> {
+    use quad_model::state::limits::VELOCITY;
+    Some(match name {
+        "wind_vmax" | "wind_intensity" => (0.0, VELOCITY),
+        "wind_t0" => (-1e6, 1e6),
+        "wind_d" => (1e-6, 1e6),
+        _ => return None,
+    })
+}
+
 /// The parameters and inputs: everything the user sets. Kept apart from the running plant so
 /// that a snapshot is plain data.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,6 +102,37 @@ struct Snapshot {
 }
 
 impl Settings {
+    /// One line for the log: the wind model with its settings and the key parameters.
+    fn describe(&self) -> String {
+        let w = &self.wind;
+        let wind = match self.wind_model {
+            WindKind::None => String::new(),
+            WindKind::Constant => format!(" ({} m/s toward {:?})", w.vmax, w.dir),
+            WindKind::Gust => format!(
+                " (peak {} m/s toward {:?}, from t = {} s for {} s)",
+                w.vmax, w.dir, w.t0, w.d
+            ),
+            WindKind::Dryden => format!(" (sigma {} m/s, seed {})", w.intensity, self.wind_seed),
+        };
+        let p = &self.params;
+        format!(
+            "runs wind_model = {}{wind}, plus the wind_x/y/z inputs; m = {} kg, g = {} m/s2, \
+             Ixx = {}, Iyy = {}, Izz = {} kg.m2, C_D = {}, w_max = {} rad/s, internal_step = {} s; \
+             initial position {:?} m, velocity {:?} m/s",
+            self.wind_model.name(),
+            p.m,
+            p.g,
+            p.ixx,
+            p.iyy,
+            p.izz,
+            p.cd,
+            p.w_max,
+            self.internal_step,
+            self.initial.pos,
+            self.initial.vel,
+        )
+    }
+
     /// The checks the setters make (the declared ranges), for values that did not come through
     /// a setter (a restored FMU state) and again at fmi2ExitInitializationMode.
     fn check_ranges(&self) -> Result<(), ModelError> {
@@ -229,7 +273,8 @@ impl Model for Quadcopter {
         let wind0: [f64; 3] = std::array::from_fn(|i| w0[i] + self.s.wind_input[i]);
         self.plant = Some(plant);
         self.applied = self.preview_applied(wind0);
-        log.debug("logFmiCalls", "plant built from the parameters");
+        // Some tools cannot set enumerations (docs/fmu-interface.md): say what runs.
+        log.info(&self.s.describe());
         Ok(())
     }
 
@@ -349,6 +394,7 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
         |m| &m.s.input,
         |m| &mut m.s.input,
         &defaults.input,
+        no_range,
     );
     for (i, axis) in ["x", "y", "z"].into_iter().enumerate() {
         let what = ["north", "east", "up"][i];
@@ -366,8 +412,20 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
     }
 
     // Outputs: the 12 states (named as the controller's inputs), then what was applied.
-    declare_outputs(&mut b, State::FIELDS, Naming::PLAIN, |m| m.state());
-    declare_outputs(&mut b, Applied::FIELDS, Naming::PLAIN, |m| m.applied);
+    declare_outputs(
+        &mut b,
+        State::FIELDS,
+        Naming::PLAIN,
+        Variability::Continuous,
+        |m| m.state(),
+    );
+    declare_outputs(
+        &mut b,
+        Applied::FIELDS,
+        Naming::PLAIN,
+        Variability::Continuous,
+        |m| m.applied,
+    );
 
     // Parameters: the vehicle (docs/design.md §2), the initial state, the wind.
     declare(
@@ -378,6 +436,7 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
         |m| &m.s.params,
         |m| &mut m.s.params,
         &defaults.params,
+        params_range,
     );
     let initial = Naming {
         suffix: "0",
@@ -392,6 +451,7 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
         |m| &m.s.initial,
         |m| &mut m.s.initial,
         &defaults.initial,
+        state_range,
     );
     b.enumeration_field(
         "wind_model",
@@ -411,6 +471,7 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
         |m| &m.s.wind,
         |m| &mut m.s.wind,
         &defaults.wind,
+        wind_range,
     );
     b.integer("wind_seed", |m: &M| m.s.wind_seed)
         .parameter()

@@ -4,7 +4,7 @@
 //! inputs and parameters writing) that struct inside the model. Both quadcopter FMUs use it,
 //! so their shared variables (the state, the command, the parameters) cannot drift apart.
 
-use fmi2_export::DeclarationBuilder;
+use fmi2_export::{DeclarationBuilder, Variability};
 use quad_model::Field;
 
 /// What the declared variables are.
@@ -42,10 +42,54 @@ pub fn sentence(s: &str) -> String {
         .unwrap_or_default()
 }
 
+/// A declared `[min, max]` per element name of a field table, `None` where a quantity has no
+/// physical range (any finite value).
+pub type Ranges = fn(&str) -> Option<(f64, f64)>;
+
+/// No declared range: every finite value is accepted.
+pub fn no_range(_: &str) -> Option<(f64, f64)> {
+    None
+}
+
+/// The physical ranges of the vehicle's parameters (`QuadParams::FIELDS`), declared as
+/// `min`/`max` by both FMUs (docs/fmu-interface.md, "Limits"). FMI's bounds are inclusive: a
+/// quantity that must be > 0 gets a small positive minimum, far below any real vehicle; the
+/// maxima keep every product of the models far from overflow.
+pub fn params_range(name: &str) -> Option<(f64, f64)> {
+    Some(match name {
+        "m" => (1e-3, 1e3),
+        "g" => (1e-3, 1e2),
+        "KT" => (1e-12, 1.0),
+        "b" => (1e-15, 1.0),
+        "L" => (1e-3, 1e2),
+        "Ixx" | "Iyy" | "Izz" => (1e-9, 1e3),
+        "C_D" | "rho" => (0.0, 1e2),
+        "Ax" | "Ay" | "Az" => (0.0, 1e3),
+        "w_max" => (1.0, 1e6),
+        _ => return None,
+    })
+}
+
+/// The plausibility limits of a state (`State::FIELDS`, `quad_model::state::limits`), as
+/// declared ranges of an initial state.
+pub fn state_range(name: &str) -> Option<(f64, f64)> {
+    use quad_model::state::limits::{ANGLE, POSITION, RATE, VELOCITY};
+    let limit = match name {
+        "x" | "y" | "z" => POSITION,
+        "vx" | "vy" | "vz" => VELOCITY,
+        "phi" | "theta" | "psi" => ANGLE,
+        "p" | "q" | "r" => RATE,
+        _ => return None,
+    };
+    Some((-limit, limit))
+}
+
 /// Declares one settable Real variable per element of `fields` (an input or a parameter),
 /// named `prefix + element + suffix`, that reads the part `T` of the model through `part` and
-/// writes it through `part_mut`, refusing non-finite values. The start values are the elements
-/// of `defaults`.
+/// writes it through `part_mut`, refusing non-finite values and values outside the range
+/// `ranges` gives the element (declared as `min`/`max`). The start values are the elements of
+/// `defaults`.
+#[allow(clippy::too_many_arguments)] // one call per group of variables; each argument is one aspect
 pub fn declare<M: 'static, T: 'static>(
     b: &mut DeclarationBuilder<M>,
     fields: &'static [Field<T>],
@@ -54,6 +98,7 @@ pub fn declare<M: 'static, T: 'static>(
     part: fn(&M) -> &T,
     part_mut: fn(&mut M) -> &mut T,
     defaults: &T,
+    ranges: Ranges,
 ) {
     for f in fields {
         for e in f.elements() {
@@ -63,20 +108,26 @@ pub fn declare<M: 'static, T: 'static>(
                 Role::Input => h.input(),
                 Role::Parameter => h.parameter(),
             };
-            h.start((f.get)(defaults, e.index))
+            let h = h
+                .start((f.get)(defaults, e.index))
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
                 .description((naming.describe)(&e.description));
+            if let Some((lo, hi)) = ranges(&e.name) {
+                h.min(lo).max(hi);
+            }
         }
     }
 }
 
 /// Declares one Real output per element of `fields`, named as [`declare`] names them, reading
-/// the value `read` computes from the model.
+/// the value `read` computes from the model, with `variability`: `Continuous` for a plant's
+/// state, `Discrete` for a sampled controller's outputs, which change only at its samples.
 pub fn declare_outputs<M: 'static, T: 'static>(
     b: &mut DeclarationBuilder<M>,
     fields: &'static [Field<T>],
     naming: Naming,
+    variability: Variability,
     read: fn(&M) -> T,
 ) {
     for f in fields {
@@ -85,6 +136,7 @@ pub fn declare_outputs<M: 'static, T: 'static>(
             let get = f.getter(e.index);
             b.real(&name, move |m| get(&read(m)))
                 .output()
+                .variability(variability)
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
                 .description((naming.describe)(&e.description));
