@@ -377,7 +377,7 @@ fn real_main(cli: &Cli) -> Result<ExitCode, String> {
         Some(Cmd::Run(a)) => run_cmd(cli, a),
         Some(Cmd::Info { fmu }) => {
             let f = Fmu::open(fmu).map_err(|e| e.to_string())?;
-            fmu_warnings(cli, &f);
+            fmu_warnings(cli, f.path(), f.warnings());
             print!("{}", simulate::info_text(&f));
             Ok(ExitCode::SUCCESS)
         }
@@ -432,20 +432,20 @@ fn note(cli: &Cli, msg: &str) {
 }
 
 /// What the importer found wrong but worked around (docs/fmi.md 16.1), one line each.
-fn fmu_warnings(cli: &Cli, fmu: &Fmu) {
+fn fmu_warnings(cli: &Cli, path: &Path, warnings: &[String]) {
     if cli.quiet {
         return;
     }
-    for w in fmu.warnings() {
-        eprintln!("harness: warning: {}: {w}", fmu.path().display());
+    for w in warnings {
+        eprintln!("harness: warning: {}: {w}", path.display());
     }
 }
 
-/// [`fmu_warnings`] of every FMU of a master opened in this process.
+/// [`fmu_warnings`] of every FMU of a master (in-process or isolated).
 fn master_warnings(cli: &Cli, master: &Master, system: &System) {
     for c in &system.components {
-        if let Some(f) = master.fmu(&c.name) {
-            fmu_warnings(cli, f);
+        if let Some(f) = master.any_fmu(&c.name) {
+            fmu_warnings(cli, f.path(), f.warnings());
         }
     }
 }
@@ -854,9 +854,7 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
         .map_err(|e| e.to_string())?;
     let isolate = a.isolate.options()?;
     let fmu = AnyFmu::open(&a.fmu, isolate.as_ref()).map_err(|e| e.to_string())?;
-    if let Some(f) = fmu.local() {
-        fmu_warnings(cli, f);
-    }
+    fmu_warnings(cli, fmu.path(), fmu.warnings());
     let opts = SimulateOptions {
         start: a.start_time,
         stop: a.stop_time,

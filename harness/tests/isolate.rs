@@ -282,6 +282,7 @@ fn dropped_log_messages_are_counted_and_all_are_in_the_log_file() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let fmu = hostile_fmu(d, "chatty", "-DLOG_BYTES=1000");
+    let mut all_warnings = Vec::new();
     for isolate in [false, true] {
         let csv = d.join(format!("out{isolate}.csv"));
         let mut cmd = harness(d);
@@ -294,17 +295,65 @@ fn dropped_log_messages_are_counted_and_all_are_in_the_log_file() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(out.status.success(), "{stderr}");
         let log = d.join(format!("out{isolate}.csv.log"));
+        // The loader's warnings about the Block description (units), the same through
+        // --isolate, then the note.
+        let lines: Vec<&str> = stderr.lines().collect();
+        let (note, warnings) = lines.split_last().unwrap();
         assert_eq!(
-            stderr.trim(),
+            *note,
             format!(
                 "harness: Block: 95 of 100 log messages dropped from memory (--log-keep 5); every message is in {}",
                 log.display()
             )
         );
+        assert!(
+            warnings.iter().all(|w| w.starts_with("harness: warning: ")),
+            "{stderr}"
+        );
+        all_warnings.push(warnings.join("\n"));
         let text = std::fs::read_to_string(&log).unwrap();
         assert_eq!(text.lines().count(), 100);
         let line = format!("[fmi2OK] Block [logAll]: {}", "x".repeat(1000));
         assert!(text.lines().all(|l| l == line));
         assert_eq!(csv_rows(&csv), 101);
     }
+    assert_eq!(all_warnings[0], all_warnings[1]);
+}
+
+#[test]
+fn a_failed_setter_is_the_error_of_the_next_call_and_nothing_after_it_runs() {
+    use fmi2_import::fmu::{Fmu, LogOptions};
+    use fmi2_import::isolate::{Driver, IsolateOptions, IsolatedFmu};
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = support::block_fmu(dir.path(), "block");
+    let opts = IsolateOptions {
+        program: env!("CARGO_BIN_EXE_harness").into(),
+        args: vec!["fmu-server".into()],
+        timeout: Duration::from_secs(30),
+    };
+    let isolated = IsolatedFmu::open(&fmu, &opts).unwrap();
+    let local = Fmu::open(&fmu).unwrap();
+    let log = LogOptions::default();
+    let mut a = isolated.instantiate("b", false, &log).unwrap();
+    let mut b = local.instantiate_logged("b", false, &log).unwrap();
+    for inst in [&mut a as &mut dyn Driver, &mut b] {
+        inst.setup_experiment(0.0, Some(1.0), None).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+    }
+    // The setter is sent without waiting: its error comes with the next call, whose own request
+    // the FMU process skips (the step is not taken).
+    Driver::set_real(&mut a, &[99], &[1.0]).unwrap();
+    let isolated_error = Driver::do_step(&mut a, 0.0, 0.1).unwrap_err().to_string();
+    let local_error = Driver::set_real(&mut b, &[99], &[1.0])
+        .unwrap_err()
+        .to_string();
+    assert_eq!(isolated_error, local_error);
+    assert!(
+        isolated_error.contains("fmi2SetReal failed"),
+        "{isolated_error}"
+    );
+    let mut clock = [0.0];
+    Driver::get_real_into(&mut a, &[6], &mut clock).unwrap();
+    assert_eq!(clock[0], 0.0, "the step after the failed setter ran");
 }

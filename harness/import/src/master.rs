@@ -38,7 +38,7 @@ use model_description::{
 };
 
 use crate::fmu::{Fmu, FmuError, LogCounts, LogOptions, StepOutcome, Value};
-use crate::isolate::{AnyFmu, AnyInstance, Driver, IsolateOptions};
+use crate::isolate::{AnyFmu, AnyInstance, Driver, IsolateOptions, ReadBack};
 use crate::system::{Algorithm, Connection, Literal, System, SystemError, VarRef};
 use crate::table::{ColumnKind, RowSink, Table};
 
@@ -219,6 +219,28 @@ impl Store {
             self.string = inst.get_string(&self.str_vrs)?;
         }
         Ok(())
+    }
+
+    /// `fmi2DoStep` and the reads of [`Store::read`] in one request (an isolated FMU).
+    fn step_read<D: Driver + ?Sized>(
+        &mut self,
+        inst: &mut D,
+        t: f64,
+        h: f64,
+    ) -> Result<StepOutcome, FmuError> {
+        let out = ReadBack {
+            real_vrs: &self.real_vrs,
+            real: &mut self.real,
+            int_vrs: &self.int_vrs,
+            int: &mut self.int,
+            bool_vrs: &self.bool_vrs,
+            boolean: &mut self.boolean,
+        };
+        let outcome = inst.do_step_read(t, h, out)?;
+        if outcome == StepOutcome::Ok && !self.str_vrs.is_empty() {
+            self.string = inst.get_string(&self.str_vrs)?;
+        }
+        Ok(outcome)
     }
 
     /// Writes the recorded columns (Real, Integer, Boolean) into `row`.
@@ -948,13 +970,21 @@ impl Master {
                 s.stores[i].record(&mut row[self.rec(i, s.stores)]);
             }
             let inst = &mut s.instances[i];
+            // An isolated FMU steps and reads its outputs in one request (the time counted as
+            // its fmi2DoStep's).
+            let batched = inst.batches();
             let res = s.inputs[i].apply(s.stores, inst).and_then(|()| {
                 let t0 = Instant::now();
-                let r = inst.do_step(t, h);
+                let r = if batched {
+                    s.stores[i].step_read(inst, t, h)
+                } else {
+                    inst.do_step(t, h)
+                };
                 s.do_step[i] += t0.elapsed();
                 r
             });
             let res = match res {
+                Ok(StepOutcome::Ok) if batched => Ok(()),
                 Ok(StepOutcome::Ok) => s.stores[i].read(inst).map_err(|e| self.error(i, e)),
                 Ok(StepOutcome::Discard {
                     terminated,

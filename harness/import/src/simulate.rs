@@ -38,7 +38,7 @@ use model_description::{Causality, ModelDescription, ScalarVariable, VarType, Va
 
 use crate::fmu::{Fmu, FmuError, LogCounts, StepOutcome, Value};
 use crate::input::{BoundInput, InputError, InputTable, isclose};
-use crate::isolate::{AnyFmu, AnyInstance, Driver};
+use crate::isolate::{AnyFmu, AnyInstance, Driver, ReadBack};
 use crate::master::{
     MasterError, Phase, Progress, Recording, set_values, settable_phase, typed_value,
 };
@@ -222,13 +222,36 @@ impl Recorder {
         if !self.boolean.is_empty() {
             inst.get_boolean_into(&self.boolean, &mut self.buf_b)?;
         }
+        self.push(t, table, rec);
+        Ok(())
+    }
+
+    /// `fmi2DoStep` and the values of a row in one request (an isolated FMU).
+    fn step_sample<D: Driver + ?Sized>(
+        &mut self,
+        inst: &mut D,
+        t: f64,
+        h: f64,
+    ) -> Result<StepOutcome, FmuError> {
+        let out = ReadBack {
+            real_vrs: &self.real,
+            real: &mut self.buf_r,
+            int_vrs: &self.int,
+            int: &mut self.buf_i,
+            bool_vrs: &self.boolean,
+            boolean: &mut self.buf_b,
+        };
+        inst.do_step_read(t, h, out)
+    }
+
+    /// The row of the values last read.
+    fn push(&self, t: f64, table: &mut Table, rec: &Recording) {
         let mut row = Vec::with_capacity(table.names.len());
         row.push(t);
         row.extend(&self.buf_r);
         row.extend(self.buf_i.iter().map(|v| f64::from(*v)));
         row.extend(self.buf_b.iter().map(|b| if *b { 1.0 } else { 0.0 }));
         rec.row(table, row);
-        Ok(())
     }
 }
 
@@ -466,7 +489,20 @@ pub fn simulate_with(
         {
             return Err(fail(e, table, inst.log_counts()));
         }
-        match inst.do_step(time, next - time) {
+        // Whether a row follows this step if it succeeds (as decided below): an isolated FMU
+        // then steps and reads in one request.
+        let row_follows = {
+            let regular = isclose(next, next_regular);
+            let j = if regular { (j + 1) % substeps } else { j };
+            !regular || j == 0 || next > stop || isclose(next, stop)
+        };
+        let fetched = row_follows && inst.batches();
+        let outcome = if fetched {
+            recorder.step_sample(&mut inst, time, next - time)
+        } else {
+            inst.do_step(time, next - time)
+        };
+        match outcome {
             Ok(StepOutcome::Ok) => time = next,
             Ok(StepOutcome::Discard {
                 terminated,
@@ -491,10 +527,12 @@ pub fn simulate_with(
                 (n_out, j) = (n_out + 1, 0);
             }
         }
-        if (!regular || j == 0 || time > stop || isclose(time, stop))
-            && let Err(e) = recorder.sample(&mut inst, time, &mut table, rec)
-        {
-            return Err(fail(e, table, inst.log_counts()));
+        if !regular || j == 0 || time > stop || isclose(time, stop) {
+            if fetched {
+                recorder.push(time, &mut table, rec);
+            } else if let Err(e) = recorder.sample(&mut inst, time, &mut table, rec) {
+                return Err(fail(e, table, inst.log_counts()));
+            }
         }
         if let Some(p) = progress {
             p(n_out.min(total), total);

@@ -1,6 +1,6 @@
 //! The host side: an FMU process and its instances.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::io::BufReader;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::os::unix::process::ExitStatusExt;
@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 use model_description::{ModelDescription, VarType};
 use tempfile::TempDir;
 
-use super::Driver;
 use super::proto::{FrameError, Id, Request, Response, read_frame, write_frame};
+use super::{Driver, ReadBack};
 use crate::fmu::{FmuError, LogCounts, LogOptions, LogRecord, LogStore, StepOutcome};
 
 /// How FMU processes are started and how long a call may take.
@@ -77,6 +77,15 @@ struct Conn {
     /// Why the process is gone, once it is: every later call gets this.
     dead: Option<String>,
     logs: HashMap<Id, LogStore>,
+    /// The deferred requests sent whose answers are not read yet, by the name of their call.
+    pending: VecDeque<String>,
+}
+
+/// A call that got no answer: the call to blame (a deferred one still pending, else the call
+/// itself) and what became of the process.
+struct Failure {
+    call: Option<String>,
+    why: String,
 }
 
 impl Conn {
@@ -109,42 +118,79 @@ impl Conn {
         }
     }
 
-    /// One request and its response, the log records before it routed to their instances.
-    fn call(&mut self, request: &Request) -> Result<Response, String> {
-        if let Some(why) = &self.dead {
-            return Err(format!("not called: the FMU process is gone ({why})"));
+    /// The process is gone (or must go): why, for this and every later call.
+    fn lost(&mut self, e: FrameError, call: Option<String>) -> Failure {
+        let why = match e {
+            FrameError::Timeout => format!(
+                "no answer within {} s: the FMU process was killed ({})",
+                self.timeout.as_secs_f64(),
+                self.reap(true)
+            ),
+            FrameError::Closed => format!("the FMU process died ({})", self.reap(false)),
+            other => format!(
+                "the FMU process broke the protocol ({other}) and was killed ({})",
+                self.reap(true)
+            ),
+        };
+        self.dead = Some(why.clone());
+        self.pending.clear();
+        Failure { call, why }
+    }
+
+    fn gone(&self) -> Option<Failure> {
+        self.dead.as_ref().map(|why| Failure {
+            call: None,
+            why: format!("not called: the FMU process is gone ({why})"),
+        })
+    }
+
+    /// Sends a request whose answer is read with the next call's (see [`Request::Deferred`]).
+    fn defer(&mut self, call: String, request: Request) -> Result<(), Failure> {
+        if let Some(f) = self.gone() {
+            return Err(f);
         }
-        let mut res = write_frame(&mut self.writer, &mut self.wbuf, request);
-        let response = loop {
-            if let Err(e) = res {
-                break Err(e);
-            }
+        let request = Request::Deferred(Box::new(request));
+        if let Err(e) = write_frame(&mut self.writer, &mut self.wbuf, &request) {
+            return Err(self.lost(e, Some(call)));
+        }
+        self.pending.push_back(call);
+        Ok(())
+    }
+
+    /// One request and its response, after the answers of the deferred requests before it
+    /// (the first of them that failed is the answer), the log records routed to their
+    /// instances.
+    fn call(&mut self, request: &Request) -> Result<Response, Failure> {
+        if let Some(f) = self.gone() {
+            return Err(f);
+        }
+        if let Err(e) = write_frame(&mut self.writer, &mut self.wbuf, request) {
+            let call = self.pending.front().cloned();
+            return Err(self.lost(e, call));
+        }
+        let mut failed: Option<Response> = None;
+        loop {
             match read_frame::<_, Response>(&mut self.reader, &mut self.rbuf) {
                 Ok(Response::Log { id, record }) => {
                     if let Some(store) = self.logs.get_mut(&id) {
                         store.push(record.into());
                     }
-                    res = Ok(());
                 }
-                other => break other,
+                Ok(r) => {
+                    if self.pending.pop_front().is_some() {
+                        if failed.is_none() && matches!(r, Response::Error(_)) {
+                            failed = Some(r);
+                        }
+                        continue;
+                    }
+                    return Ok(failed.unwrap_or(r));
+                }
+                Err(e) => {
+                    let call = self.pending.front().cloned();
+                    return Err(self.lost(e, call));
+                }
             }
-        };
-        response.map_err(|e| {
-            let why = match e {
-                FrameError::Timeout => format!(
-                    "no answer within {} s: the FMU process was killed ({})",
-                    self.timeout.as_secs_f64(),
-                    self.reap(true)
-                ),
-                FrameError::Closed => format!("the FMU process died ({})", self.reap(false)),
-                other => format!(
-                    "the FMU process broke the protocol ({other}) and was killed ({})",
-                    self.reap(true)
-                ),
-            };
-            self.dead = Some(why.clone());
-            why
-        })
+        }
     }
 }
 
@@ -164,6 +210,7 @@ struct Remote {
     description: ModelDescription,
     variables: HashMap<String, (VarType, u32)>,
     model_name: String,
+    warnings: Vec<String>,
     path: PathBuf,
     next_id: AtomicU64,
     _dir: TempDir,
@@ -297,16 +344,17 @@ impl IsolatedFmu {
             timeout: opts.timeout,
             dead: None,
             logs: HashMap::new(),
+            pending: VecDeque::new(),
         };
         let open = Request::Open {
             path: abs,
             parent: dir.path().to_path_buf(),
         };
-        let xml = match conn.call(&open) {
-            Ok(Response::Opened { xml }) => xml,
+        let (xml, warnings) = match conn.call(&open) {
+            Ok(Response::Opened { xml, warnings }) => (xml, warnings),
             Ok(Response::Error(e)) => return Err(e.into()),
             Ok(other) => return Err(fail("loading the FMU", format!("protocol: {other:?}"))),
-            Err(why) => return Err(fail("loading the FMU", why)),
+            Err(f) => return Err(fail("loading the FMU", f.why)),
         };
         let description =
             ModelDescription::from_xml(&xml).map_err(|source| FmuError::ModelDescription {
@@ -326,6 +374,7 @@ impl IsolatedFmu {
                 description,
                 variables,
                 model_name,
+                warnings,
                 path: path.to_path_buf(),
                 next_id: AtomicU64::new(0),
                 _dir: dir,
@@ -343,6 +392,11 @@ impl IsolatedFmu {
 
     pub fn path(&self) -> &Path {
         &self.inner.path
+    }
+
+    /// What the loader in the FMU process worked around ([`crate::fmu::Fmu::warnings`]).
+    pub fn warnings(&self) -> &[String] {
+        &self.inner.warnings
     }
 
     /// Whether the FMU process is still there.
@@ -410,17 +464,32 @@ impl std::fmt::Debug for IsolatedInstance {
 }
 
 impl IsolatedInstance {
+    fn label(&self, call: &str) -> String {
+        format!("{call} (instance '{}')", self.name)
+    }
+
+    fn isolated(&self, call: &str, f: Failure) -> FmuError {
+        FmuError::Isolated {
+            fmu: self.fmu.inner.model_name.clone(),
+            call: f.call.unwrap_or_else(|| self.label(call)),
+            why: f.why,
+        }
+    }
+
     fn call(&mut self, call: &'static str, request: Request) -> Result<Response, FmuError> {
         let r = self.fmu.inner.lock().call(&request);
         match r {
             Ok(Response::Error(e)) => Err(e.into()),
             Ok(r) => Ok(r),
-            Err(why) => Err(FmuError::Isolated {
-                fmu: self.fmu.inner.model_name.clone(),
-                call: format!("{call} (instance '{}')", self.name),
-                why,
-            }),
+            Err(f) => Err(self.isolated(call, f)),
         }
+    }
+
+    /// A setter: sent at once, its answer read with the next call's.
+    fn defer(&mut self, call: &'static str, request: Request) -> Result<(), FmuError> {
+        let label = self.label(call);
+        let r = self.fmu.inner.lock().defer(label, request);
+        r.map_err(|f| self.isolated(call, f))
     }
 
     fn unexpected(&self, call: &'static str, r: Response) -> FmuError {
@@ -587,19 +656,19 @@ impl Driver for IsolatedInstance {
         const CALL: &str = "fmi2SetReal";
         self.lengths(CALL, vrs.len(), values.len())?;
         let (id, vrs, values) = (self.id, vrs.to_vec(), values.to_vec());
-        self.done(CALL, Request::SetReal { id, vrs, values })
+        self.defer(CALL, Request::SetReal { id, vrs, values })
     }
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), FmuError> {
         const CALL: &str = "fmi2SetInteger";
         self.lengths(CALL, vrs.len(), values.len())?;
         let (id, vrs, values) = (self.id, vrs.to_vec(), values.to_vec());
-        self.done(CALL, Request::SetInteger { id, vrs, values })
+        self.defer(CALL, Request::SetInteger { id, vrs, values })
     }
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), FmuError> {
         const CALL: &str = "fmi2SetBoolean";
         self.lengths(CALL, vrs.len(), values.len())?;
         let (id, vrs, values) = (self.id, vrs.to_vec(), values.to_vec());
-        self.done(CALL, Request::SetBoolean { id, vrs, values })
+        self.defer(CALL, Request::SetBoolean { id, vrs, values })
     }
     fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<(), FmuError> {
         const CALL: &str = "fmi2SetString";
@@ -607,7 +676,45 @@ impl Driver for IsolatedInstance {
         let id = self.id;
         let vrs = vrs.to_vec();
         let values = values.iter().map(|s| s.to_string()).collect();
-        self.done(CALL, Request::SetString { id, vrs, values })
+        self.defer(CALL, Request::SetString { id, vrs, values })
+    }
+    fn batches(&self) -> bool {
+        true
+    }
+    fn do_step_read(&mut self, t: f64, h: f64, out: ReadBack<'_>) -> Result<StepOutcome, FmuError> {
+        const CALL: &str = "fmi2DoStep";
+        self.lengths("fmi2GetReal", out.real_vrs.len(), out.real.len())?;
+        self.lengths("fmi2GetInteger", out.int_vrs.len(), out.int.len())?;
+        self.lengths("fmi2GetBoolean", out.bool_vrs.len(), out.boolean.len())?;
+        let request = Request::DoStepRead {
+            id: self.id,
+            t,
+            h,
+            reals: out.real_vrs.to_vec(),
+            ints: out.int_vrs.to_vec(),
+            bools: out.bool_vrs.to_vec(),
+        };
+        match self.call(CALL, request)? {
+            Response::StepRead {
+                outcome: None,
+                reals,
+                ints,
+                bools,
+            } => {
+                self.fill("fmi2GetReal", reals, out.real)?;
+                self.fill("fmi2GetInteger", ints, out.int)?;
+                self.fill("fmi2GetBoolean", bools, out.boolean)?;
+                Ok(StepOutcome::Ok)
+            }
+            Response::StepRead {
+                outcome: Some((terminated, last_successful_time)),
+                ..
+            } => Ok(StepOutcome::Discard {
+                terminated,
+                last_successful_time,
+            }),
+            other => Err(self.unexpected(CALL, other)),
+        }
     }
     fn log(&self) -> Vec<LogRecord> {
         let conn = self.fmu.inner.lock();

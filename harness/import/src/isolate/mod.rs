@@ -21,6 +21,17 @@ use crate::fmu::{Fmu, FmuError, Instance, LogCounts, LogOptions, LogRecord, Step
 pub use client::{IsolateOptions, IsolatedFmu, IsolatedInstance, TIMEOUT};
 pub use server::serve;
 
+/// The values [`Driver::do_step_read`] reads after the step, by type: value references and
+/// where their values go (same lengths).
+pub struct ReadBack<'a> {
+    pub real_vrs: &'a [u32],
+    pub real: &'a mut [f64],
+    pub int_vrs: &'a [u32],
+    pub int: &'a mut [i32],
+    pub bool_vrs: &'a [u32],
+    pub boolean: &'a mut [bool],
+}
+
 /// The calls the master and `simulate` make on an FMU instance (see [`Instance`] for each).
 pub trait Driver {
     /// The instance name.
@@ -48,6 +59,30 @@ pub trait Driver {
     /// The log records in memory (the cap of [`LogOptions`] applies).
     fn log(&self) -> Vec<LogRecord>;
     fn log_counts(&self) -> LogCounts;
+
+    /// Whether [`Driver::do_step_read`] saves round trips (an isolated instance), so callers
+    /// use it instead of `do_step` and the gets.
+    fn batches(&self) -> bool {
+        false
+    }
+
+    /// `fmi2DoStep(t, h)` and, on fmi2OK / fmi2Warning, the values of `out` (the master's and
+    /// `simulate`'s step then read): one request for an isolated instance.
+    fn do_step_read(&mut self, t: f64, h: f64, out: ReadBack<'_>) -> Result<StepOutcome, FmuError> {
+        let outcome = self.do_step(t, h)?;
+        if outcome == StepOutcome::Ok {
+            if !out.real_vrs.is_empty() {
+                self.get_real_into(out.real_vrs, out.real)?;
+            }
+            if !out.int_vrs.is_empty() {
+                self.get_integer_into(out.int_vrs, out.int)?;
+            }
+            if !out.bool_vrs.is_empty() {
+                self.get_boolean_into(out.bool_vrs, out.boolean)?;
+            }
+        }
+        Ok(outcome)
+    }
 
     /// The value of the variable `name`, whatever its type.
     fn get_by_name(&mut self, name: &str) -> Result<Value, FmuError> {
@@ -171,6 +206,22 @@ impl AnyFmu {
         }
     }
 
+    /// The `.fmu` file.
+    pub fn path(&self) -> &std::path::Path {
+        match self {
+            AnyFmu::Local(f) => f.path(),
+            AnyFmu::Isolated(f) => f.path(),
+        }
+    }
+
+    /// What the loader worked around ([`Fmu::warnings`]).
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            AnyFmu::Local(f) => f.warnings(),
+            AnyFmu::Isolated(f) => f.warnings(),
+        }
+    }
+
     /// The in-process FMU, if it is one.
     pub fn local(&self) -> Option<&Fmu> {
         match self {
@@ -281,5 +332,11 @@ impl Driver for AnyInstance {
     }
     fn get_by_name(&mut self, name: &str) -> Result<Value, FmuError> {
         each!(self, i => Driver::get_by_name(i, name))
+    }
+    fn batches(&self) -> bool {
+        each!(self, i => Driver::batches(i))
+    }
+    fn do_step_read(&mut self, t: f64, h: f64, out: ReadBack<'_>) -> Result<StepOutcome, FmuError> {
+        each!(self, i => Driver::do_step_read(i, t, h, out))
     }
 }

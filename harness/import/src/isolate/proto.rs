@@ -87,13 +87,28 @@ pub enum Request {
         vrs: Vec<u32>,
         values: Vec<String>,
     },
+    /// `fmi2DoStep`, then on success the gets of the three lists.
+    DoStepRead {
+        id: Id,
+        t: f64,
+        h: f64,
+        reals: Vec<u32>,
+        ints: Vec<u32>,
+        bools: Vec<u32>,
+    },
+    /// A call whose answer the host reads later (the setters): the host sends the next request
+    /// without waiting. After a deferred call fails, the process skips every request up to and
+    /// including the next one that is not deferred, as the host would not have made them.
+    Deferred(Box<Request>),
 }
 
 #[derive(Debug, Serialize, Deserialize)]
 pub enum Response {
-    /// The FMU is loaded: its modelDescription.xml as extracted.
+    /// The FMU is loaded: its modelDescription.xml as extracted, and what the loader worked
+    /// around ([`crate::fmu::Fmu::warnings`]).
     Opened {
         xml: String,
+        warnings: Vec<String>,
     },
     /// A record the FMU logged during the call in flight.
     Log {
@@ -108,6 +123,16 @@ pub enum Response {
     Integers(Vec<i32>),
     Booleans(Vec<bool>),
     Strings(Vec<String>),
+    /// `DoStepRead`: the step's outcome as [`Response::Step`], and the values read if it
+    /// succeeded.
+    StepRead {
+        outcome: Option<(bool, f64)>,
+        reals: Vec<f64>,
+        ints: Vec<i32>,
+        bools: Vec<bool>,
+    },
+    /// Not called: a deferred call before it failed.
+    Skipped,
     Error(WireError),
 }
 

@@ -19,12 +19,29 @@ pub fn serve(socket: &Path) -> Result<(), String> {
     let mut instances: HashMap<Id, Instance> = HashMap::new();
     // The child drains each instance's log after every call and sends it on: it keeps little.
     let log = LogOptions::default();
+    // After a deferred call failed: skip up to and including the next request not deferred.
+    let mut skipping = false;
     loop {
         let request: Request = match read_frame(&mut reader, &mut rbuf) {
             Ok(r) => r,
             Err(FrameError::Closed) => return Ok(()),
             Err(e) => return Err(e.to_string()),
         };
+        let (request, deferred) = match request {
+            Request::Deferred(r) => (*r, true),
+            r => (r, false),
+        };
+        // Lifecycle requests are never skipped (an instance is freed whatever failed).
+        let lifecycle = matches!(
+            request,
+            Request::Instantiate { .. } | Request::Free { .. } | Request::Open { .. }
+        );
+        if skipping && !lifecycle {
+            skipping = deferred;
+            write_frame(&mut writer, &mut wbuf, &Response::Skipped).map_err(|e| e.to_string())?;
+            continue;
+        }
+        skipping = false;
         let id = request_id(&request);
         let response = match (&fmu, request) {
             (None, Request::Open { path, parent }) => match Fmu::open_in(&path, &parent) {
@@ -32,9 +49,10 @@ pub fn serve(socket: &Path) -> Result<(), String> {
                     let xml =
                         std::fs::read_to_string(f.extracted_dir().join("modelDescription.xml"))
                             .map_err(|e| e.to_string());
+                    let warnings = f.warnings().to_vec();
                     fmu = Some(f);
                     match xml {
-                        Ok(xml) => Response::Opened { xml },
+                        Ok(xml) => Response::Opened { xml, warnings },
                         Err(message) => Response::Error(WireError::Other { message }),
                     }
                 }
@@ -77,6 +95,9 @@ pub fn serve(socket: &Path) -> Result<(), String> {
                 write_frame(&mut writer, &mut wbuf, &log).map_err(|e| e.to_string())?;
             }
         }
+        if deferred && matches!(response, Response::Error(_)) {
+            skipping = true;
+        }
         match write_frame(&mut writer, &mut wbuf, &response) {
             Ok(()) => {}
             Err(FrameError::Closed) => return Ok(()),
@@ -102,7 +123,9 @@ fn request_id(r: &Request) -> Option<Id> {
         | Request::SetReal { id, .. }
         | Request::SetInteger { id, .. }
         | Request::SetBoolean { id, .. }
-        | Request::SetString { id, .. } => *id,
+        | Request::SetString { id, .. }
+        | Request::DoStepRead { id, .. } => *id,
+        Request::Deferred(r) => return request_id(r),
     })
 }
 
@@ -136,6 +159,42 @@ fn call(inst: &mut Instance, request: Request) -> Result<Response, FmuError> {
                 last_successful_time,
             } => Response::Step(Some((terminated, last_successful_time))),
         },
+        Request::DoStepRead {
+            t,
+            h,
+            reals,
+            ints,
+            bools,
+            ..
+        } => match inst.do_step(t, h)? {
+            StepOutcome::Ok => Response::StepRead {
+                outcome: None,
+                reals: if reals.is_empty() {
+                    Vec::new()
+                } else {
+                    inst.get_real(&reals)?
+                },
+                ints: if ints.is_empty() {
+                    Vec::new()
+                } else {
+                    inst.get_integer(&ints)?
+                },
+                bools: if bools.is_empty() {
+                    Vec::new()
+                } else {
+                    inst.get_boolean(&bools)?
+                },
+            },
+            StepOutcome::Discard {
+                terminated,
+                last_successful_time,
+            } => Response::StepRead {
+                outcome: Some((terminated, last_successful_time)),
+                reals: Vec::new(),
+                ints: Vec::new(),
+                bools: Vec::new(),
+            },
+        },
         Request::GetReal { vrs, .. } => Response::Reals(inst.get_real(&vrs)?),
         Request::GetInteger { vrs, .. } => Response::Integers(inst.get_integer(&vrs)?),
         Request::GetBoolean { vrs, .. } => Response::Booleans(inst.get_boolean(&vrs)?),
@@ -157,7 +216,10 @@ fn call(inst: &mut Instance, request: Request) -> Result<Response, FmuError> {
             inst.set_string(&vrs, &values)?;
             Response::Done
         }
-        Request::Open { .. } | Request::Instantiate { .. } | Request::Free { .. } => {
+        Request::Open { .. }
+        | Request::Instantiate { .. }
+        | Request::Free { .. }
+        | Request::Deferred(_) => {
             return Err(FmuError::Remote {
                 message: "protocol: not an instance call".into(),
             });
