@@ -26,7 +26,7 @@ use crate::reference::join::{self, Join, JoinLimits, JoinReport, Tracked, YawJoi
 use crate::reference::{RefSample, Reference};
 use crate::tuning::Tuning;
 use attitude::AttitudeMpc;
-use observer::{DisturbanceObserver, OBSERVER_BANDWIDTH, OBSERVER_STATE_LEN};
+use observer::{DisturbanceObserver, OBSERVER_STATE_LEN, ObserverConfig};
 use quad_model::kinematics::eta_dot_from_omega;
 use quad_model::{QuadParams, State, Wrench};
 use std::sync::Arc;
@@ -96,10 +96,16 @@ impl TwoLayerMpc {
         reference: Arc<Reference>,
         with_observer: bool,
     ) -> Result<Self, ControllerError> {
-        Self::with_bandwidth(tuning, model, reference, with_observer, OBSERVER_BANDWIDTH)
+        Self::with_observer_config(
+            tuning,
+            model,
+            reference,
+            with_observer,
+            &ObserverConfig::default(),
+        )
     }
 
-    /// As `new`, with the observer bandwidth (rad/s) given (tuning studies).
+    /// As `new`, with one observer bandwidth (rad/s) on every axis (tuning studies).
     pub fn with_bandwidth(
         tuning: &Tuning,
         model: &QuadParams,
@@ -107,13 +113,21 @@ impl TwoLayerMpc {
         with_observer: bool,
         bandwidth: f64,
     ) -> Result<Self, ControllerError> {
+        let cfg = ObserverConfig::uniform(bandwidth);
+        Self::with_observer_config(tuning, model, reference, with_observer, &cfg)
+    }
+
+    /// As `new`, with the observer's set-up given (tuning studies).
+    pub fn with_observer_config(
+        tuning: &Tuning,
+        model: &QuadParams,
+        reference: Arc<Reference>,
+        with_observer: bool,
+        cfg: &ObserverConfig,
+    ) -> Result<Self, ControllerError> {
         tuning.validate().map_err(ControllerError::Config)?;
         model.validate()?;
-        if !(bandwidth.is_finite() && bandwidth > 0.0) {
-            return Err(ControllerError::Config(format!(
-                "observer bandwidth {bandwidth} rad/s must be finite and > 0"
-            )));
-        }
+        cfg.validate().map_err(ControllerError::Config)?;
         let dt = tuning.dt;
         let na = tuning.attitude.np;
         let nt = tuning.torque.np;
@@ -137,7 +151,7 @@ impl TwoLayerMpc {
             join_limits,
             att,
             tq,
-            obs: with_observer.then(|| DisturbanceObserver::new(model, dt, bandwidth)),
+            obs: with_observer.then(|| DisturbanceObserver::with_config(model, dt, cfg)),
             refs,
             eta_ref: vec![0.0; nt],
             rate_ref: vec![0.0; nt],
@@ -380,7 +394,13 @@ impl Controller for TwoLayerMpc {
         let held = self.att.u_prev()[0];
         self.d_prior = [0.0, 0.0, self.model.g - held / self.model.m];
         if let Some(o) = &mut self.obs {
-            o.set_prior(self.d_prior);
+            // A vehicle of another mass than the model's needs the same gain at every thrust,
+            // not the same offset (docs/design.md §5.6).
+            if held > 0.0 {
+                o.set_held_thrust(held);
+            } else {
+                o.set_prior(self.d_prior);
+            }
         }
     }
 
