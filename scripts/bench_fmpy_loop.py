@@ -1,11 +1,33 @@
-"""The fmpy side of `harness bench`: the coupled controller + plant loop of the study with
-fmpy's FMU2Slave, timed in the same way as the harness's raw loop (same calls, same order).
+"""The fmpy side of `harness bench`.
 
-Usage: bench_fmpy_loop.py CONTROLLER.fmu PLANT.fmu CONTROLLER_INDEX STEPS H
-Prints one JSON object: {"steps", "total" (s), "do_step": [controller s, plant s]}.
+Usage:
+  bench_fmpy_loop.py CONTROLLER.fmu PLANT.fmu CONTROLLER_INDEX STEPS H
+      The coupled controller + plant loop of the study with fmpy's FMU2Slave, timed in the same
+      way as the harness's raw loop (same calls, same order). Prints one JSON object:
+      {"steps", "total" (s), "do_step": [controller s, plant s]}.
+  bench_fmpy_loop.py simulate FMU STOP H OUT.csv
+      `fmpy.simulate_fmu(FMU, stop_time=STOP, output_interval=H)` then `write_csv(OUT.csv)`, the
+      work of `harness simulate FMU --stop-time STOP --output-interval H -o OUT.csv`. Prints
+      {"rows", "simulate" (s), "write_csv" (s), "total" (s)}, timed inside Python (the
+      interpreter's start and fmpy's import are not in it).
 """
 
 import json, sys, time
+
+if len(sys.argv) == 6 and sys.argv[1] == "simulate":
+    from fmpy import simulate_fmu
+    from fmpy.util import write_csv
+
+    fmu, stop, h, out = sys.argv[2], float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
+    pc = time.perf_counter
+    t0 = pc()
+    result = simulate_fmu(fmu, stop_time=stop, output_interval=h)
+    t1 = pc()
+    write_csv(out, result)
+    t2 = pc()
+    print(json.dumps({"rows": len(result), "simulate": t1 - t0, "write_csv": t2 - t1, "total": t2 - t0}))
+    sys.exit(0)
+
 from fmpy import read_model_description, extract
 from fmpy.fmi2 import FMU2Slave
 

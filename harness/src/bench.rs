@@ -14,6 +14,14 @@
 //!
 //! Each figure is split into the time inside `fmi2DoStep` (the models' own work, identical in
 //! all three up to noise) and the rest (the master's share: exchange, recording, bookkeeping).
+//!
+//! Then the whole-process figures ([`run_process`]), side by side in the same run:
+//! 4. **a 10 s coupled `mpc` scenario**: `harness study --scenario 1 --controller mpc` from
+//!    process start to exit, and its parts measured in this process (opening both FMUs through
+//!    the extraction cache and without it, set-up = instantiate to initialized, stepping);
+//! 5. **the plant alone, 20 000 steps + the CSV**: `harness simulate Quadcopter.fmu --stop-time
+//!    200 --output-interval 0.01 -o FILE` against `fmpy.simulate_fmu` + `write_csv` on the same
+//!    FMU (`scripts/bench_fmpy_loop.py simulate`), each timed as a whole process and inside.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,7 +30,7 @@ use std::time::{Duration, Instant};
 use model_description::VarType;
 
 use crate::study::{self, RunSpec, StudyFmus};
-use fmi2_import::fmu::{Fmu, FmuError, Instance};
+use fmi2_import::fmu::{Fmu, FmuError, Instance, OpenOptions};
 use fmi2_import::master::{Master, RunOptions};
 use fmi2_import::system::{Literal, VarRef};
 
@@ -353,6 +361,318 @@ pub fn report(results: &[BenchResult], opts: &BenchOptions) -> String {
             )),
             Err(e) => s.push_str(&format!("  scripts/cosim.py: not measured: {e}\n")),
         }
+    }
+    s
+}
+
+// ---- whole-process figures ---------------------------------------------------------------
+
+/// The plant-alone run of figure 5: 20 000 communication steps of 0.01 s.
+pub const SIM_STOP: f64 = 200.0;
+pub const SIM_STEP: f64 = 0.01;
+
+/// Figures 4 and 5, each the fastest of `repeat` runs.
+#[derive(Clone, Debug)]
+pub struct ProcessFigures {
+    pub repeat: usize,
+    /// `harness study --scenario 1 --controller mpc` (process start to exit).
+    pub study_wall: Result<Duration, String>,
+    /// Both FMUs opened through the cache (warm) and without it.
+    pub open_cached: Duration,
+    pub open_uncached: Duration,
+    /// How often a one-scenario study opens each FMU (once: the first worker takes the master
+    /// the up-front check opened).
+    pub opens_per_study: usize,
+    /// Instantiate to initialized, both FMUs (`RunStats::init`).
+    pub setup: Duration,
+    /// The 1000 communication steps (`RunStats::sweeps`) and the time in `fmi2DoStep` of it.
+    pub stepping: Duration,
+    pub in_do_step: Duration,
+    /// `harness simulate` of the plant (process start to exit).
+    pub simulate_wall: Result<Duration, String>,
+    /// The same inside this process: open, simulate, write the CSV.
+    pub simulate_parts: [Duration; 3],
+    /// fmpy: (whole process, inside Python: simulate_fmu, write_csv).
+    pub fmpy: Result<FmpyTimes, String>,
+}
+
+/// fmpy on the plant: (whole process, `simulate_fmu`, `write_csv`).
+pub type FmpyTimes = (Duration, Duration, Duration);
+
+fn best(a: Option<Duration>, b: Duration) -> Option<Duration> {
+    Some(a.map_or(b, |a| a.min(b)))
+}
+
+/// Runs `exe args`, discarding its output; its wall time.
+fn wall(exe: &Path, args: &[&std::ffi::OsStr]) -> Result<Duration, String> {
+    let t0 = Instant::now();
+    let out = Command::new(exe)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .map_err(|e| format!("{}: {e}", exe.display()))?;
+    let t = t0.elapsed();
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "{} failed: {}",
+            exe.display(),
+            err.lines().last().unwrap_or("(no message)")
+        ));
+    }
+    Ok(t)
+}
+
+/// Measures figures 4 and 5 (see the module docs); `harness` is this program's executable.
+pub fn run_process(
+    opts: &BenchOptions,
+    harness: &Path,
+    note: &dyn Fn(&str),
+) -> Result<ProcessFigures, String> {
+    let tmp = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let fmu_dir = opts
+        .fmus
+        .controller
+        .parent()
+        .ok_or("the FMU path has no folder")?
+        .as_os_str()
+        .to_owned();
+    let plant = opts.fmus.plant.as_os_str().to_owned();
+    let csv = tmp.path().join("plant.csv");
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let study_args = [
+        os("-q"),
+        os("study"),
+        os("--scenario"),
+        os("1"),
+        os("--controller"),
+        os("mpc"),
+        os("--fmu-dir"),
+        fmu_dir,
+    ];
+    let sim_args = [
+        os("-q"),
+        os("simulate"),
+        plant.clone(),
+        os("--stop-time"),
+        os(&SIM_STOP.to_string()),
+        os("--output-interval"),
+        os(&SIM_STEP.to_string()),
+        os("-o"),
+        csv.as_os_str().to_owned(),
+    ];
+    let refs = |a: &[std::ffi::OsString]| -> Vec<std::ffi::OsString> { a.to_vec() };
+    let system = study::system(&opts.fmus, study::DURATION);
+    let spec = RunSpec::new(1, "mpc", "default").map_err(|e| e.to_string())?;
+    let uncached = OpenOptions {
+        cache: None,
+        ..OpenOptions::from_env().map_err(|e| e.to_string())?
+    };
+    let cached = OpenOptions::from_env().map_err(|e| e.to_string())?;
+    // Warm the cache (and the page cache) once.
+    for p in [&opts.fmus.controller, &opts.fmus.plant] {
+        Fmu::open_with(p, &cached).map_err(|e| e.to_string())?;
+    }
+    let (mut study_wall, mut open_c, mut open_u, mut setup, mut stepping, mut in_do_step) =
+        (None, None, None, None, None, Duration::ZERO);
+    let mut sim_wall: Option<Duration> = None;
+    let mut parts: Option<[Duration; 3]> = None;
+    let mut fmpy: Option<Result<FmpyTimes, String>> = None;
+    let mut study_err = None;
+    let mut sim_err = None;
+    for rep in 0..opts.repeat.max(1) {
+        let n = opts.repeat.max(1);
+        note(&format!("harness study, whole process ({}/{n})", rep + 1));
+        match wall(
+            harness,
+            &refs(&study_args)
+                .iter()
+                .map(|a| a.as_os_str())
+                .collect::<Vec<_>>(),
+        ) {
+            Ok(t) => study_wall = best(study_wall, t),
+            Err(e) => study_err = Some(e),
+        }
+        note(&format!("opening the FMUs ({}/{n})", rep + 1));
+        for (o, slot) in [(&cached, &mut open_c), (&uncached, &mut open_u)] {
+            let t0 = Instant::now();
+            let mut open = Vec::with_capacity(2);
+            for p in [&opts.fmus.controller, &opts.fmus.plant] {
+                open.push(Fmu::open_with(p, o).map_err(|e| e.to_string())?);
+            }
+            *slot = best(*slot, t0.elapsed());
+            drop(open); // unloading and removing the folders is not opening
+        }
+        note(&format!("set-up and stepping ({}/{n})", rep + 1));
+        let master = Master::new(&system).map_err(|e| e.to_string())?;
+        let overrides = spec.overrides();
+        let out = master
+            .run(&RunOptions {
+                overrides: &overrides,
+                ..RunOptions::default()
+            })
+            .map_err(|f| f.to_string())?;
+        setup = best(setup, out.stats.init);
+        if stepping.is_none_or(|s| out.stats.sweeps < s) {
+            in_do_step = out.stats.do_step.iter().sum();
+        }
+        stepping = best(stepping, out.stats.sweeps);
+
+        note(&format!(
+            "harness simulate, whole process ({}/{n})",
+            rep + 1
+        ));
+        match wall(
+            harness,
+            &refs(&sim_args)
+                .iter()
+                .map(|a| a.as_os_str())
+                .collect::<Vec<_>>(),
+        ) {
+            Ok(t) => sim_wall = best(sim_wall, t),
+            Err(e) => sim_err = Some(e),
+        }
+        note(&format!("harness simulate, in process ({}/{n})", rep + 1));
+        let t0 = Instant::now();
+        let fmu = Fmu::open(&opts.fmus.plant).map_err(|e| e.to_string())?;
+        let t1 = Instant::now();
+        let sim = fmi2_import::simulate::simulate(
+            &fmu,
+            &fmi2_import::simulate::SimulateOptions {
+                start: None,
+                stop: Some(SIM_STOP),
+                step: None,
+                output_interval: Some(SIM_STEP),
+                start_values: Vec::new(),
+                output_variables: Vec::new(),
+                input: None,
+            },
+            None,
+        )
+        .map_err(|e| e.to_string())?;
+        let t2 = Instant::now();
+        sim.table.write_csv(&csv)?;
+        let p = [t1 - t0, t2 - t1, t2.elapsed()];
+        if parts.is_none_or(|b| p.iter().sum::<Duration>() < b.iter().sum()) {
+            parts = Some(p);
+        }
+
+        if let (Some(py), Some(script)) = (&opts.python, &opts.fmpy_loop) {
+            note(&format!("fmpy simulate_fmu + write_csv ({}/{n})", rep + 1));
+            let f = fmpy_simulate(py, script, &opts.fmus.plant, &tmp.path().join("fmpy.csv"));
+            fmpy = Some(match (fmpy, f) {
+                (Some(Ok(b)), Ok(f)) => Ok(if f.0 < b.0 { f } else { b }),
+                (_, f) => f,
+            });
+        }
+    }
+    Ok(ProcessFigures {
+        repeat: opts.repeat.max(1),
+        study_wall: study_wall.ok_or_else(|| study_err.unwrap_or_default()),
+        open_cached: open_c.unwrap_or_default(),
+        open_uncached: open_u.unwrap_or_default(),
+        opens_per_study: 1,
+        setup: setup.unwrap_or_default(),
+        stepping: stepping.unwrap_or_default(),
+        in_do_step,
+        simulate_wall: sim_wall.ok_or_else(|| sim_err.unwrap_or_default()),
+        simulate_parts: parts.unwrap_or_default(),
+        fmpy: fmpy.unwrap_or_else(|| Err("no .venv/bin/python with fmpy".into())),
+    })
+}
+
+/// fmpy on the plant: (whole process, simulate_fmu, write_csv).
+fn fmpy_simulate(
+    python: &Path,
+    script: &Path,
+    fmu: &Path,
+    csv: &Path,
+) -> Result<FmpyTimes, String> {
+    let t0 = Instant::now();
+    let out = Command::new(python)
+        .arg(script)
+        .arg("simulate")
+        .arg(fmu)
+        .arg(SIM_STOP.to_string())
+        .arg(SIM_STEP.to_string())
+        .arg(csv)
+        .output()
+        .map_err(|e| format!("{}: {e}", python.display()))?;
+    let whole = t0.elapsed();
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "fmpy simulate failed: {}",
+            err.lines().last().unwrap_or("(no message)")
+        ));
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .map_err(|e| format!("fmpy simulate printed no JSON: {e}"))?;
+    let secs = |x: &serde_json::Value| {
+        x.as_f64()
+            .map(Duration::from_secs_f64)
+            .ok_or_else(|| "fmpy simulate: malformed JSON".to_string())
+    };
+    Ok((whole, secs(&v["simulate"])?, secs(&v["write_csv"])?))
+}
+
+/// The report of figures 4 and 5.
+pub fn report_process(f: &ProcessFigures) -> String {
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let mut s = format!("Whole process, fastest of {} run(s) each (ms):\n", f.repeat);
+    match &f.study_wall {
+        Ok(w) => {
+            let parts = ms(f.open_cached) * f.opens_per_study as f64 + ms(f.setup) + ms(f.stepping);
+            s.push_str(&format!(
+                "  harness study --scenario 1 --controller mpc (10 s, 1000 steps): {:>8.1}  (target <= 100)\n",
+                ms(*w)
+            ));
+            s.push_str(&format!(
+                "    open both FMUs: {:.1} through the cache ({:.1} without), x{} in a study\n    set-up (instantiate to initialized, both): {:.1}\n    stepping: {:.1} ({:.1} in fmi2DoStep, {:.1} us per step)\n    the rest (process start, scenario, metrics, output): {:.1}\n",
+                ms(f.open_cached),
+                ms(f.open_uncached),
+                f.opens_per_study,
+                ms(f.setup),
+                ms(f.stepping),
+                ms(f.in_do_step),
+                f.stepping.as_secs_f64() * 1e6 / 1000.0,
+                ms(*w) - parts
+            ));
+        }
+        Err(e) => s.push_str(&format!("  harness study: not measured: {e}\n")),
+    }
+    let steps = (SIM_STOP / SIM_STEP).round();
+    match &f.simulate_wall {
+        Ok(w) => {
+            let [o, sim, csv] = f.simulate_parts;
+            s.push_str(&format!(
+                "  harness simulate Quadcopter.fmu, {steps} steps + CSV: {:>8.1}  (in process: open {:.1}, simulate {:.1}, write CSV {:.1}; total {:.1})\n",
+                ms(*w),
+                ms(o),
+                ms(sim),
+                ms(csv),
+                ms(o + sim + csv)
+            ));
+            match &f.fmpy {
+                Ok((whole, sim_f, csv_f)) => {
+                    s.push_str(&format!(
+                        "  fmpy simulate_fmu + write_csv, same work:          {:>8.1}  (in Python: simulate_fmu {:.1}, write_csv {:.1}; total {:.1})\n",
+                        ms(*whole),
+                        ms(*sim_f),
+                        ms(*csv_f),
+                        ms(*sim_f + *csv_f)
+                    ));
+                    s.push_str(&format!(
+                        "  => harness {:.1}x faster as whole processes, {:.1}x inside (target >= 20x)\n",
+                        whole.as_secs_f64() / w.as_secs_f64(),
+                        (*sim_f + *csv_f).as_secs_f64() / (o + sim + csv).as_secs_f64()
+                    ));
+                }
+                Err(e) => s.push_str(&format!("  fmpy: not measured: {e}\n")),
+            }
+        }
+        Err(e) => s.push_str(&format!("  harness simulate: not measured: {e}\n")),
     }
     s
 }

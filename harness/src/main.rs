@@ -349,6 +349,10 @@ struct BenchArgs {
     stop_time: f64,
     #[arg(long, value_name = "DIR", help = FMU_DIR_HELP)]
     fmu_dir: Option<PathBuf>,
+    /// Only the whole-process figures: a 10 s mpc study (with its breakdown) and the plant's
+    /// 20 000 steps + CSV against fmpy's simulate_fmu + write_csv.
+    #[arg(long)]
+    process_only: bool,
 }
 
 fn main() -> ExitCode {
@@ -512,12 +516,16 @@ fn run_specs(
             ));
         }
     }
-    // One clear error for a broken FMU, before any worker opens its own copies.
-    if let Some((_, sys)) = systems.first() {
-        let m = Master::open(sys, isolate).map_err(|e| e.to_string())?;
-        master_warnings(cli, &m, sys);
-        drop(m);
-    }
+    // One clear error for a broken FMU, before any worker opens its own copies; the first
+    // worker to fly that scenario takes this master instead of opening the FMUs again.
+    let spare = match systems.first() {
+        Some((name, sys)) => {
+            let m = Master::open(sys, isolate).map_err(|e| e.to_string())?;
+            master_warnings(cli, &m, sys);
+            std::sync::Mutex::new(Some((name.clone(), m)))
+        }
+        None => std::sync::Mutex::new(None),
+    };
     let total: usize = specs
         .iter()
         .map(|s| (s.scenario.duration / s.scenario.step).round() as usize)
@@ -532,6 +540,13 @@ fn run_specs(
             masters.with(Masters::new, |pool| {
                 let name = &spec.scenario.name;
                 let m = pool.entry(name.clone()).or_insert_with(|| {
+                    let mut spare = spare.lock().unwrap_or_else(|e| e.into_inner());
+                    if spare.as_ref().is_some_and(|(n, _)| n == name)
+                        && let Some((_, m)) = spare.take()
+                    {
+                        return Ok(m);
+                    }
+                    drop(spare);
                     let sys = &systems
                         .iter()
                         .find(|(n, _)| n == name)
@@ -1167,8 +1182,14 @@ fn bench_cmd(cli: &Cli, a: &BenchArgs) -> Result<ExitCode, String> {
         cosim: cosim.is_file().then_some(cosim),
     };
     let sp = spinner(cli, "bench");
-    let results = bench::run(&opts, &|what| sp.set_message(what.to_string()));
+    if !a.process_only {
+        let results = bench::run(&opts, &|what| sp.set_message(what.to_string()));
+        sp.set_message("bench");
+        print!("{}", bench::report(&results?, &opts));
+    }
+    let exe = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
+    let process = bench::run_process(&opts, &exe, &|what| sp.set_message(what.to_string()));
     sp.finish_and_clear();
-    print!("{}", bench::report(&results?, &opts));
+    print!("{}", bench::report_process(&process?));
     Ok(ExitCode::SUCCESS)
 }
