@@ -20,7 +20,7 @@ use fmi2_import::isolate::{AnyFmu, IsolateOptions};
 use fmi2_import::master::{End, Master, Recording, RunOptions};
 use fmi2_import::simulate::{self, SimEnd, SimulateOptions};
 use fmi2_import::system::{Literal, System, VarRef};
-use fmi2_import::table::CsvStream;
+use fmi2_import::table::{CsvStream, RowSink};
 use harness::package::{self, PackageOptions};
 use harness::scenario::{self, Scenario};
 use harness::study::{self, RunSpec, StudyFailure, StudyFmus, StudyRun};
@@ -506,6 +506,7 @@ fn run_specs(
     fmus: &StudyFmus,
     specs: &[RunSpec],
     isolate: Option<&IsolateOptions>,
+    out: Option<&Path>,
 ) -> Result<Vec<RunResult>, String> {
     let mut systems: Vec<(String, fmi2_import::system::System)> = Vec::new();
     for s in specs {
@@ -555,7 +556,22 @@ fn run_specs(
                     Master::open(sys, isolate).map_err(|e| e.to_string())
                 });
                 match m {
-                    Ok(m) => study::run(m, spec, &[], Some(&tick)),
+                    Ok(m) => {
+                        // The run's CSV on disk as the rows come (a crash or Ctrl-C leaves
+                        // them); the results writer rewrites it at the end with the same text.
+                        let stream = out.map(|d| {
+                            CsvStream::new(Some(&d.join(format!("{}.csv", spec.label()))))
+                        });
+                        let rec = Recording {
+                            sink: stream.as_ref().map(|s| s as &dyn RowSink),
+                            ..Recording::default()
+                        };
+                        let r = study::run_with(m, spec, &[], Some(&tick), &rec);
+                        if let Some(Err(e)) = stream.map(|s| s.finish(true)) {
+                            eprintln!("harness: error: writing the rows of {}: {e}", spec.label());
+                        }
+                        r
+                    }
                     Err(e) => Err(Box::new(StudyFailure {
                         spec: spec.clone(),
                         error: e.clone(),
@@ -682,7 +698,7 @@ fn default_study(cli: &Cli) -> Result<ExitCode, String> {
         specs.extend(RunSpec::all_of(sc, None, Some("default")).map_err(|e| e.to_string())?);
         specs.push(RunSpec::of(sc.clone(), "mpc", Some("paper"), None).map_err(|e| e.to_string())?);
     }
-    let results = run_specs(cli, &fmus, &specs, None)?;
+    let results = run_specs(cli, &fmus, &specs, None, Some(&cli.out))?;
     std::fs::create_dir_all(&cli.out).map_err(|e| format!("{}: {e}", cli.out.display()))?;
     let (runs, failed) = split(results, Some(&cli.out));
     let code = finish_study(
@@ -776,7 +792,7 @@ fn study_cmd(cli: &Cli, a: &StudyArgs) -> Result<ExitCode, String> {
     };
     let isolate = a.isolate.options()?;
     let started = std::time::Instant::now();
-    let results = run_specs(cli, &fmus, &specs, isolate.as_ref())?;
+    let results = run_specs(cli, &fmus, &specs, isolate.as_ref(), out.as_deref())?;
     let wall = started.elapsed().as_secs_f64();
     let (runs, failed) = split(results, out.as_deref());
     let code = finish_study(

@@ -31,7 +31,7 @@ use study_metrics::{Metrics, Sample, Status, Violations};
 use crate::figures::{self, PlotBounds, Trace};
 use crate::scenario::{self, Scenario};
 use fmi2_import::fmu::Value;
-use fmi2_import::master::{End, Master, Progress, RunOptions, RunStats, value_f64};
+use fmi2_import::master::{End, Master, Progress, Recording, RunOptions, RunStats, value_f64};
 use fmi2_import::system::{Algorithm, Literal, System, VarRef};
 use fmi2_import::table::Table;
 use quad_model::{Bounds, Fields, paper};
@@ -389,6 +389,18 @@ pub fn run(
     extra: &[(VarRef, Literal)],
     progress: Option<Progress>,
 ) -> Result<StudyRun, Box<StudyFailure>> {
+    run_with(master, spec, extra, progress, &Recording::default())
+}
+
+/// [`run`] with the rows also to `rec.sink` as they come (the CSV streamed to disk); the
+/// metrics need the rows, so `rec.drop_rows` must stay false.
+pub fn run_with(
+    master: &Master,
+    spec: &RunSpec,
+    extra: &[(VarRef, Literal)],
+    progress: Option<Progress>,
+    rec: &Recording,
+) -> Result<StudyRun, Box<StudyFailure>> {
     let mut overrides = spec.overrides();
     overrides.extend_from_slice(extra);
     let probes = probes();
@@ -408,7 +420,7 @@ pub fn run(
     // A plant that cannot complete its step (fmi2Discard: its state left the numbers) ends the
     // run like a divergence, as in the in-process study; any other FMU error, or a discard of
     // the controller, is an error of the run.
-    let (table, values, stats, plant_stop) = match master.run(&opts) {
+    let (table, values, stats, plant_stop) = match master.run_with(&opts, rec) {
         Ok(out) => {
             let stop = match &out.end {
                 End::Completed => None,

@@ -357,3 +357,68 @@ fn a_failed_setter_is_the_error_of_the_next_call_and_nothing_after_it_runs() {
     Driver::get_real_into(&mut a, &[6], &mut clock).unwrap();
     assert_eq!(clock[0], 0.0, "the step after the failed setter ran");
 }
+
+#[test]
+fn a_killed_study_has_the_rows_so_far_in_its_csv() {
+    let root = harness::package::workspace_root();
+    if harness::package::is_stale(&root).unwrap() {
+        harness::package::package(&harness::package::PackageOptions::new(root.clone()))
+            .unwrap_or_else(|e| panic!("packaging the FMUs: {e}"));
+    }
+    let fmus = harness::package::fmu_dir(&root);
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The paper's scenario 1, long enough to be killed mid-run.
+    let paper = std::fs::read_to_string(root.join("harness/scenarios/paper_1.toml")).unwrap();
+    let long = paper.replace("duration = 10.0", "duration = 5000.0");
+    assert_ne!(long, paper);
+    let scenario = d.join("long.toml");
+    std::fs::write(&scenario, long).unwrap();
+    let out = d.join("out");
+    let mut child = harness(d)
+        .args([
+            "study",
+            p(&scenario),
+            "--controller",
+            "lqr",
+            "--figures",
+            "none",
+            "-q",
+        ])
+        .args(["--out", p(&out), "--fmu-dir", p(&fmus)])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let csv = loop {
+        let found = std::fs::read_dir(&out).ok().and_then(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .find(|p| p.extension().is_some_and(|x| x == "csv"))
+        });
+        if let Some(csv) = found
+            && std::fs::read_to_string(&csv).unwrap().lines().count() > 1000
+        {
+            break csv;
+        }
+        assert!(Instant::now() < deadline, "no rows streamed");
+        assert!(child.try_wait().unwrap().is_none(), "the study ended first");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let width = lines.next().unwrap().split(',').count();
+    let rows: Vec<&str> = lines.collect();
+    assert!(
+        rows.len() > 1000 && rows.len() < 500_000,
+        "{} rows",
+        rows.len()
+    );
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r.split(',').count(), width, "row {k}: {r}");
+        let t: f64 = r.split(',').next().unwrap().parse().unwrap();
+        assert!((t - k as f64 * 0.01).abs() < 1e-9, "row {k}: {r}");
+    }
+}
