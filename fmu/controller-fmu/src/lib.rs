@@ -18,7 +18,9 @@ use quad_controller::build::{build_controller_with_delay, reference_for};
 use quad_controller::{
     Controller, ControllerKind, Diagnostics, RefSample, Reference, Tuning, TuningKind,
 };
-use quad_fmi::{Naming, Role, declare, declare_outputs, no_range, params_range, sentence};
+use quad_fmi::{
+    Naming, Role, declare, declare_outputs, no_range, params_range, self_contained, sentence,
+};
 use quad_model::mixer::rotor_speeds;
 use quad_model::{Fields, QuadParams, State, Wrench};
 use serde::{Deserialize, Serialize};
@@ -330,9 +332,12 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
         .version(env!("CARGO_PKG_VERSION"))
         .default_experiment(0.0, 10.0, 0.01);
     fmi2_export::si::declare_units(&mut b);
-    let kinds = ControllerKind::ALL.map(|k| (k.name(), k.description()));
+    // The FMU ships none of the project's documents: descriptions without their citations.
+    let kinds = ControllerKind::ALL.map(|k| (k.name(), self_contained(k.description())));
+    let kinds = kinds.each_ref().map(|(n, d)| (*n, d.as_str()));
     b.enumeration("ControllerKind", Some("Which controller runs"), &kinds);
-    let tunings = TuningKind::ALL.map(|k| (k.name(), k.description()));
+    let tunings = TuningKind::ALL.map(|k| (k.name(), self_contained(k.description())));
+    let tunings = tunings.each_ref().map(|(n, d)| (*n, d.as_str()));
     b.enumeration(
         "TuningKind",
         Some("Defaults of the bounds and weights"),
@@ -482,7 +487,7 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
                 .start(start)
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
-                .description(sentence(&e.description));
+                .description(self_contained(&sentence(&e.description)));
             if let Some((lo, hi)) = tunable_range(&e.name) {
                 v.min(lo).max(hi);
             }

@@ -36,6 +36,21 @@ computed from them.</p>\n<p>A step that would pass the stop time given to \
 <code>currentCommunicationPoint</code> must equal the FMU's time within a relative tolerance \
 of 1e-9.</p>\n";
 
+/// The page's style. No fixed width anywhere: the text column follows the window (up to a
+/// readable measure), tables take the page's width and wrap inside their cells (long names,
+/// long numbers and code too), and code blocks wrap their lines, so that a normal window never
+/// scrolls sideways.
+pub(crate) const PAGE_CSS: &str = "\
+body { font-family: sans-serif; line-height: 1.4; max-width: 75em; margin: 1em auto; padding: 0 1em; }
+table { border-collapse: collapse; width: 100%; }
+th, td { border: 1px solid #999; padding: 0.2em 0.4em; text-align: left; vertical-align: top; \
+overflow-wrap: anywhere; word-break: break-word; }
+th { background: #eee; }
+table.variables { font-size: 0.9em; }
+code { overflow-wrap: anywhere; word-break: break-word; }
+pre { white-space: pre-wrap; overflow-wrap: anywhere; background: #f6f6f6; padding: 0.5em; }
+";
+
 fn opt(s: Option<&str>) -> String {
     s.map(escape).unwrap_or_default()
 }
@@ -51,12 +66,8 @@ impl<M> Declaration<M> {
         let _ = write!(
             h,
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
-             <title>{name}</title>\n<style>\n\
-             body {{ font-family: sans-serif; margin: 2em; }}\n\
-             table {{ border-collapse: collapse; }}\n\
-             th, td {{ border: 1px solid #999; padding: 0.2em 0.5em; text-align: left; }}\n\
-             th {{ background: #eee; }}\n\
-             </style>\n</head>\n<body>\n<h1>{name}</h1>\n"
+             <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
+             <title>{name}</title>\n<style>\n{PAGE_CSS}</style>\n</head>\n<body>\n<h1>{name}</h1>\n"
         );
         if let Some(d) = self.description() {
             let _ = writeln!(h, "<p>{}</p>", escape(d));
@@ -88,26 +99,38 @@ impl<M> Declaration<M> {
                 f(e.step_size)
             );
         }
+        // Eight columns (unit with its display unit, min and max as one range) so that the
+        // table fits a normal window; the description column takes what is left and wraps.
         h.push_str(
-            "<h2>Variables</h2>\n<table>\n<tr><th>name</th><th>causality</th><th>variability</th>\
-             <th>type</th><th>start</th><th>unit</th><th>display unit</th><th>min</th><th>max</th>\
+            "<h2>Variables</h2>\n<table class=\"variables\">\n<tr><th>name</th><th>causality, \
+             variability</th><th>type</th><th>start</th><th>unit (display)</th><th>range</th>\
              <th>value reference</th><th>description</th></tr>\n",
         );
         for v in self.variables() {
             let (lo, hi) = v.range_text();
+            let range = match (lo, hi) {
+                (None, None) => String::new(),
+                (lo, hi) => format!(
+                    "[{}, {}]",
+                    lo.as_deref().map_or("-inf".to_string(), escape),
+                    hi.as_deref().map_or("inf".to_string(), escape)
+                ),
+            };
+            let unit = match (v.unit(), v.display_unit()) {
+                (Some(u), Some(d)) => format!("{} ({})", escape(u), escape(d)),
+                (u, _) => opt(u),
+            };
             let _ = writeln!(
                 h,
-                "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
-                 <td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td><code>{}</code></td><td>{}, {}</td><td>{}</td><td>{}</td><td>{}</td>\
+                 <td>{}</td><td>{}</td><td>{}</td></tr>",
                 escape(v.name()),
                 v.causality(),
                 v.variability(),
                 escape(&v.type_label()),
                 opt(v.start_text().as_deref()),
-                opt(v.unit()),
-                opt(v.display_unit()),
-                opt(lo.as_deref()),
-                opt(hi.as_deref()),
+                unit,
+                range,
                 v.value_reference(),
                 opt(v.description()),
             );

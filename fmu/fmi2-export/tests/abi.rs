@@ -315,6 +315,33 @@ fn documentation_lists_every_variable_and_the_usage() {
     assert!(html.contains(Dahlquist::declaration().unwrap().guid()));
 }
 
+#[test]
+fn documentation_fits_a_normal_window() {
+    let html = Dahlquist::declaration()
+        .unwrap()
+        .documentation_html("<pre>a long line of code, a long line of code, a long line</pre>");
+    let style = &html[html.find("<style>").unwrap()..html.find("</style>").unwrap()];
+    // No fixed width anywhere (the only length in px is the 1 px cell border).
+    assert_eq!(style.matches("px").count(), 1, "{style}");
+    assert!(style.contains("border: 1px solid"), "{style}");
+    assert!(
+        !style.contains("width: 1200") && !style.contains("min-width"),
+        "{style}"
+    );
+    // Tables take the page's width and wrap inside cells; code blocks wrap their lines.
+    assert!(style.contains("table { border-collapse: collapse; width: 100%; }"));
+    assert!(style.contains("overflow-wrap: anywhere"));
+    assert!(style.contains("pre { white-space: pre-wrap;"));
+    assert!(html.contains("<meta name=\"viewport\""));
+    // Eight columns: unit with its display unit, min and max as one range.
+    let header = html.lines().find(|l| l.contains("<th>name</th>")).unwrap();
+    assert_eq!(header.matches("<th>").count(), 8, "{header}");
+    assert!(
+        html.contains("<td>m/s (km/h)</td><td>[-10, 10]</td>"),
+        "u_bounded's row"
+    );
+}
+
 // ---- instantiation --------------------------------------------------------------------------
 
 #[test]

@@ -13,7 +13,9 @@ use fmi2_export::{
     Declaration, DeclarationBuilder, InstanceContext, Logger, Model, ModelError, StepError,
     Variability,
 };
-use quad_fmi::{Naming, Role, declare, declare_outputs, no_range, params_range, state_range};
+use quad_fmi::{
+    Naming, Role, declare, declare_outputs, no_range, params_range, self_contained, state_range,
+};
 use quad_model::mixer::{mix, rotor_speeds};
 use quad_model::{Field, Fields, QuadParams, State, Wrench, field};
 use quad_plant::{Applied, Plant, Wind, WindKind, WindModel};
@@ -372,12 +374,14 @@ impl Model for Quadcopter {
 fn declaration() -> Result<Declaration<Quadcopter>, String> {
     type M = Quadcopter;
     let mut b = DeclarationBuilder::<M>::new("Quadcopter", "Quadcopter");
-    b.description("Quadcopter truth model: 6-DOF rigid body, plus-configuration rotors with a speed clamp, quadratic drag, wind (docs/design.md §2-3)")
+    b.description("Quadcopter truth model: 6-DOF rigid body, plus-configuration rotors with a speed clamp, quadratic drag, wind")
         .generation_tool(concat!("quad-plant-fmu ", env!("CARGO_PKG_VERSION")))
         .version(env!("CARGO_PKG_VERSION"))
         .default_experiment(0.0, 10.0, 0.01);
     fmi2_export::si::declare_units(&mut b);
-    let kinds = WindKind::ALL.map(|k| (k.name(), k.description()));
+    // The FMU ships none of the project's documents: descriptions without their citations.
+    let kinds = WindKind::ALL.map(|k| (k.name(), self_contained(k.description())));
+    let kinds = kinds.each_ref().map(|(n, d)| (*n, d.as_str()));
     b.enumeration("WindModelKind", Some("Wind profile of the plant"), &kinds);
     let defaults = default_settings();
 
@@ -462,7 +466,7 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
         |m, k| m.s.wind_model = k,
     )
     .parameter()
-    .description("Internal wind profile (scenario 1: none, scenario 2: gust)");
+    .description("Internal wind profile (the paper's scenario 1: none, scenario 2: gust)");
     declare(
         &mut b,
         WindSettings::FIELDS,

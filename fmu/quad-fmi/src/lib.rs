@@ -34,6 +34,36 @@ impl Naming {
     };
 }
 
+/// A description that speaks for itself in an FMU, which ships none of the project's documents:
+/// each parenthesised citation of them (`(docs/design.md §4.6)`, `(docs/...: why)`) is dropped,
+/// and a citation of the paper's tables says whose tables they are (`(Table 2)` becomes
+/// `(the paper's Table 2)`).
+pub fn self_contained(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut rest = s;
+    while let Some(open) = rest.find('(') {
+        let Some(len) = rest[open..].find(')') else {
+            break;
+        };
+        let group = &rest[open + 1..open + len];
+        out.push_str(&rest[..open]);
+        if group.contains("docs/") {
+            // Also the space before it.
+            let trimmed = out.trim_end().len();
+            out.truncate(trimmed);
+        } else if group.starts_with("Table") || group.starts_with("Tables") {
+            out.push_str("(the paper's ");
+            out.push_str(group);
+            out.push(')');
+        } else {
+            out.push_str(&rest[open..=open + len]);
+        }
+        rest = &rest[open + len + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Capitalises the first letter: a field description as a variable's description.
 pub fn sentence(s: &str) -> String {
     let mut c = s.chars();
@@ -112,7 +142,7 @@ pub fn declare<M: 'static, T: 'static>(
                 .start((f.get)(defaults, e.index))
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
-                .description((naming.describe)(&e.description));
+                .description(self_contained(&(naming.describe)(&e.description)));
             if let Some((lo, hi)) = ranges(&e.name) {
                 h.min(lo).max(hi);
             }
@@ -139,7 +169,37 @@ pub fn declare_outputs<M: 'static, T: 'static>(
                 .variability(variability)
                 .with_unit(f.unit)
                 .with_display_unit(f.display_unit)
-                .description((naming.describe)(&e.description));
+                .description(self_contained(&(naming.describe)(&e.description)));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::self_contained;
+
+    #[test]
+    fn citations_of_the_projects_documents_are_dropped() {
+        assert_eq!(
+            self_contained("flat roll reference (docs/design.md §4)"),
+            "flat roll reference"
+        );
+        assert_eq!(
+            self_contained("the project's tuning (docs/design.md §6b: each change, measured)"),
+            "the project's tuning"
+        );
+        assert_eq!(
+            self_contained("1: join (docs/design.md §4.6), 0: none"),
+            "1: join, 0: none"
+        );
+        assert_eq!(
+            self_contained("state weight (Table 2), x"),
+            "state weight (the paper's Table 2), x"
+        );
+        assert_eq!(
+            self_contained("speed (after the clamp)"),
+            "speed (after the clamp)"
+        );
+        assert_eq!(self_contained("unbalanced (paren"), "unbalanced (paren");
     }
 }
