@@ -149,3 +149,32 @@ pub fn directions26() -> Vec<[f64; 3]> {
     }
     out
 }
+
+/// Clairvoyant lower bound on the samples that break the enforced yaw-rate bound (`dpsi`, per
+/// sample) from a start with attitude `eta` (rad) and body rates `omega` (rad/s), under the
+/// enforced `tau'` bounds of `tuning` (docs/region-of-attraction.md). Computed torque makes the
+/// yaw a double integrator `psi_ddot = tau'_psi` with `|tau'| <= taup_max` and
+/// `|tau'_k - tau'_{k-1}| <= dtaup_max` from `tau'_{-1} = 0`; braking the yaw rate as hard as
+/// those allow from the first sample is the fastest way below the bound, so the samples it
+/// still breaks the bound on are a floor for every controller. The count stops at the first
+/// sample within the bound (the rate only falls after it).
+pub fn min_yaw_rate_violations(tuning: &Tuning, eta: [f64; 3], omega: [f64; 3]) -> usize {
+    let q = &tuning.torque;
+    let dt = tuning.dt;
+    let mut rate = quad_model::kinematics::eta_dot_from_omega(eta, omega)[2];
+    let dir = -rate.signum();
+    let mut taup = 0.0f64;
+    let mut count = 0;
+    // The metrics' relative tolerance (docs/metrics.md §4.4).
+    let bound = q.dpsi_max * (1.0 + 1e-9);
+    for _ in 0..(1.0 / dt).round() as usize {
+        taup = (taup + dir * q.dtaup_max).clamp(-q.taup_max, q.taup_max);
+        let step = rate * dt + 0.5 * taup * dt * dt;
+        rate += taup * dt;
+        if step.abs() <= bound {
+            break;
+        }
+        count += 1;
+    }
+    count
+}

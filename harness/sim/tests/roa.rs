@@ -8,7 +8,7 @@
 //! `cargo test --release -p quad-sim --test roa`.
 
 use quad_controller::controller::ControllerKind;
-use quad_sim::roa::{Perturbation, directions26, run};
+use quad_sim::roa::{Perturbation, directions26, min_yaw_rate_violations, run};
 
 const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
 
@@ -99,10 +99,45 @@ fn attitude_and_rate_corners_and_combined_starts() {
     check(&starts);
 }
 
+/// The yaw-rate violations of the corner roll and pitch 5°, yaw 10°, rates (10, 10, 10) °/s are
+/// out of reach: its yaw rate at the start, 10.87 °/s, is above the 10 °/s bound, and braking
+/// as hard as the enforced `tau'` bounds allow still breaks it on 6 samples; both controllers
+/// break it on exactly those 6 and on no other bound. The starts with the yaw rate within the
+/// bound have a floor of zero.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn yaw_rate_violations_of_the_full_corner_are_the_clairvoyant_floor() {
+    let tuning = quad_controller::tuning::Tuning::default_tuning();
+    let deg = std::f64::consts::PI / 180.0;
+    let corner = Perturbation {
+        deta_deg: [5.0, 5.0, 10.0],
+        dw_deg: [10.0; 3],
+        ..Default::default()
+    };
+    let floor = min_yaw_rate_violations(
+        &tuning,
+        corner.deta_deg.map(|v| v * deg),
+        corner.dw_deg.map(|v| v * deg),
+    );
+    assert_eq!(floor, 6);
+    for (eta, w) in [([0.0, 0.0, 10.0], [10.0; 3]), ([2.5, 2.5, 5.0], [5.0; 3])] {
+        assert_eq!(
+            min_yaw_rate_violations(&tuning, eta.map(|v| v * deg), w.map(|v| v * deg)),
+            0
+        );
+    }
+    for kind in KINDS {
+        let (v, _) = run(kind, &corner).expect("run");
+        assert_eq!(v.broken, format!("dpsi {floor}"), "{}: {v:?}", kind.name());
+        assert_eq!(v.violations, floor, "{}", kind.name());
+    }
+}
+
 /// Known shortfall (docs/region-of-attraction.md): the full yaw offset together with the full
 /// body rates does not settle yet (measured: with roll and pitch 5 deg, yaw 10 deg and rates 10
-/// deg/s, 6 samples break the yaw-rate bound and the position is 0.27 m off after 30 s; with
-/// 1 m and 0.5 m/s along the diagonal, yaw 10 deg and rates 10 deg/s, 0.30 m off).
+/// deg/s, 6 samples break the yaw-rate bound, the clairvoyant floor of the test above, and the
+/// position is 0.27 m off after 30 s, which is not; with 1 m and 0.5 m/s along the diagonal,
+/// yaw 10 deg and rates 10 deg/s, no bound is broken and the position is 0.30 m off).
 #[test]
 #[ignore = "known shortfall: full yaw offset with full body rates (docs/region-of-attraction.md)"]
 fn full_yaw_with_full_rates() {
