@@ -17,8 +17,13 @@ pub fn serve(socket: &Path) -> Result<(), String> {
     let (mut rbuf, mut wbuf) = (Vec::new(), Vec::new());
     let mut fmu: Option<Fmu> = None;
     let mut instances: HashMap<Id, Instance> = HashMap::new();
-    // The child drains each instance's log after every call and sends it on: it keeps little.
-    let log = LogOptions::default();
+    // Each instance's log is drained after every call and sent on (the host applies the cap):
+    // only what one call logs is held here, up to 256 MiB of it.
+    let log = LogOptions {
+        keep_records: usize::MAX,
+        keep_bytes: 256 << 20,
+        ..LogOptions::default()
+    };
     // After a deferred call failed: skip up to and including the next request not deferred.
     let mut skipping = false;
     loop {
