@@ -30,11 +30,11 @@ fn recorded() -> Vec<QpSequence> {
 fn p_times(seq: &QpSequence, p: &[f64], x: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; x.len()];
     for j in 0..seq.p.n {
-        for k in seq.p.colptr[j]..seq.p.colptr[j + 1] {
-            let i = seq.p.rowval[k];
-            out[i] += p[k] * x[j];
+        let (lo, hi) = (seq.p.colptr[j], seq.p.colptr[j + 1]);
+        for (&i, &pk) in seq.p.rowval[lo..hi].iter().zip(&p[lo..hi]) {
+            out[i] += pk * x[j];
             if i != j {
-                out[j] += p[k] * x[i];
+                out[j] += pk * x[i];
             }
         }
     }
