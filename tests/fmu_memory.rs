@@ -129,3 +129,117 @@ fn plant_1000_cycles_do_not_grow_resident_memory() {
         after - before
     );
 }
+
+// ---- load and unload ------------------------------------------------------------------------
+
+/// Loads of the library in [`load_unload_does_not_grow_resident_memory`].
+const LOADS: usize = 200;
+/// Allowed growth of VmRSS over the loads. Before each instance built its own declaration, the
+/// static one was lost at every unload: about 200 kB per load of the controller (40 MB here).
+const MAX_LOAD_GROWTH_KB: u64 = 4096;
+
+unsafe extern "C" fn quiet(
+    _env: *mut std::ffi::c_void,
+    _instance: *const std::ffi::c_char,
+    _status: std::ffi::c_int,
+    _category: *const std::ffi::c_char,
+    _format: *const std::ffi::c_char,
+    _text: *const std::ffi::c_char,
+) {
+}
+
+/// One load of the binary at `so`: dlopen, instantiate, initialize, one step, free, dlclose.
+fn load_once(so: &std::path::Path, guid: &std::ffi::CStr, uri: &std::ffi::CStr) {
+    use fmi2_sys::{FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_TRUE, Fmi2CallbackFunctions, Functions};
+    // SAFETY: the FMU's own binary, an FMI 2.0 library.
+    let lib = unsafe { libloading::Library::new(so) }.expect("load the binary");
+    let f = unsafe { Functions::load(&lib) }.unwrap_or_else(|s| panic!("missing {s}"));
+    let head = fmi2_sys::LogEnvHead { sink: quiet };
+    let cb = Fmi2CallbackFunctions {
+        logger: Some(fmi2_sys::fmi2sys_logger),
+        allocate_memory: Some(fmi2_sys::calloc),
+        free_memory: Some(fmi2_sys::free),
+        step_finished: None,
+        component_environment: std::ptr::from_ref(&head).cast_mut().cast(),
+    };
+    // SAFETY: every pointer is valid for the calls; `head` outlives the instance.
+    unsafe {
+        let c = (f.instantiate)(
+            c"load".as_ptr(),
+            FMI2_CO_SIMULATION,
+            guid.as_ptr(),
+            uri.as_ptr(),
+            &cb,
+            FMI2_FALSE,
+            FMI2_FALSE,
+        );
+        assert!(!c.is_null(), "fmi2Instantiate returned NULL");
+        assert_eq!(
+            (f.setup_experiment)(c, FMI2_FALSE, 0.0, 0.0, FMI2_TRUE, 1.0),
+            0
+        );
+        assert_eq!((f.enter_initialization_mode)(c), 0);
+        assert_eq!((f.exit_initialization_mode)(c), 0);
+        assert_eq!((f.do_step)(c, 0.0, 0.01, FMI2_TRUE), 0);
+        (f.free_instance)(c);
+    }
+    drop(f);
+    drop(lib);
+}
+
+/// Whether a file is mapped into this process.
+fn mapped(path: &std::path::Path) -> bool {
+    let maps = std::fs::read_to_string("/proc/self/maps").expect("read /proc/self/maps");
+    maps.contains(path.to_str().expect("a UTF-8 path"))
+}
+
+/// docs/fmi.md §13: loading and unloading a library leaves nothing allocated (each instance
+/// owns its declaration; nothing is kept in a static). Each FMU's binary is copied out of its
+/// extraction folder, so that this test's loads are the only ones and each dlclose unloads it
+/// (checked in /proc/self/maps).
+#[test]
+fn load_unload_does_not_grow_resident_memory() {
+    let _lock = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for model in ["QuadController", "Quadcopter"] {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let (so, guid) = {
+            let fmu = Fmu::open(&fmu_file(model)).unwrap_or_else(|e| panic!("{e}"));
+            let so = dir.path().join(format!("{model}.so"));
+            let from = fmu
+                .extracted_dir()
+                .join(format!("binaries/linux64/{model}.so"));
+            std::fs::copy(&from, &so).expect("copy the binary");
+            let guid = std::ffi::CString::new(fmu.model_description().guid.as_str()).unwrap();
+            (so, guid)
+        }; // the importer's own load of the FMU is closed here
+        std::fs::create_dir_all(dir.path().join("resources")).unwrap();
+        let uri =
+            std::ffi::CString::new(format!("file://{}/resources", dir.path().display())).unwrap();
+        for _ in 0..WARM_UP {
+            load_once(&so, &guid, &uri);
+        }
+        assert!(
+            !mapped(&so),
+            "{model}: the library stayed mapped after dlclose"
+        );
+        let before = proc_status("VmRSS");
+        for _ in 0..LOADS {
+            load_once(&so, &guid, &uri);
+        }
+        let after = proc_status("VmRSS");
+        assert!(
+            !mapped(&so),
+            "{model}: the library stayed mapped after dlclose"
+        );
+        eprintln!(
+            "{model}: VmRSS {before} kB after {WARM_UP} warm-up loads, {after} kB after {LOADS} more: \
+             growth {} kB",
+            after as i64 - before as i64
+        );
+        assert!(
+            after.saturating_sub(before) < MAX_LOAD_GROWTH_KB,
+            "{model}: VmRSS grew by {} kB over {LOADS} loads ({before} -> {after} kB)",
+            after - before
+        );
+    }
+}
