@@ -183,7 +183,7 @@ fn load_once(so: &std::path::Path, guid: &std::ffi::CStr, uri: &std::ffi::CStr) 
         assert_eq!((f.do_step)(c, 0.0, 0.01, FMI2_TRUE), 0);
         (f.free_instance)(c);
     }
-    drop(f);
+    // dlclose: `f`'s pointers are not used past this point.
     drop(lib);
 }
 
