@@ -285,22 +285,35 @@ fn mutated_model_descriptions_never_panic() {
                 .unwrap()
                 .as_nanos() as u64
         });
-    println!("fuzz: FUZZ_SEED={seed}, {seconds} s");
+    let in_flight = std::env::temp_dir().join(format!("fmi2-import-fuzz-{seed}-in-flight.xml"));
+    println!(
+        "fuzz: FUZZ_SEED={seed}, {seconds} s; the mutant in flight is in {} (and .txt)",
+        in_flight.display()
+    );
     let corpus = corpus();
     let dir = tempfile::tempdir().unwrap();
     let budget = Duration::from_secs_f64(seconds);
     let t0 = Instant::now();
     let mut rng = Rng(seed);
-    let (mut cases, mut accepted, mut loaded) = (0u64, 0u64, 0u64);
+    let (mut cases, mut accepted, mut loaded, mut too_long) = (0u64, 0u64, 0u64, 0u64);
     let mut slowest = (Duration::ZERO, 0u64);
-    // Panics are caught and reported with the mutant; keep the default hook's noise out.
-    std::panic::set_hook(Box::new(|_| {}));
+    // Panics are caught and reported with the mutant; the hook prints only where it was (a
+    // panic that cannot unwind aborts, and this line is then all that is left of it).
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!("fuzz: panic: {info}");
+    }));
     while t0.elapsed() < budget {
         let case = cases;
         cases += 1;
         let (origin, seed_xml) = &corpus[rng.below(corpus.len())];
         let mut mutant = seed_xml.clone();
         let done = mutate(&mut rng, &mut mutant);
+        // An abort cannot be caught: the mutant in flight is on disk first.
+        let _ = std::fs::write(&in_flight, &mutant);
+        let _ = std::fs::write(
+            in_flight.with_extension("txt"),
+            format!("FUZZ_SEED={seed}, case {case}, from {origin}, mutations {done:?}\n"),
+        );
         let started = Instant::now();
         let text = String::from_utf8_lossy(&mutant).into_owned();
         let parsed =
@@ -313,6 +326,12 @@ fn mutated_model_descriptions_never_panic() {
             accepted += 1;
             // Pack it with a real binary under its identifier and render `harness info`.
             let id = md.co_simulation.as_ref().unwrap().model_identifier.clone();
+            // A zip entry name has at most 65535 bytes (and the zip writer panics beyond it);
+            // no file system takes such a file name anyway.
+            if id.len() > 255 {
+                too_long += 1;
+                continue;
+            }
             let res = catch_unwind(AssertUnwindSafe(|| {
                 let path = dir.path().join(format!("m{}.fmu", case % 4));
                 let so = format!("binaries/linux64/{id}.so");
@@ -353,8 +372,10 @@ fn mutated_model_descriptions_never_panic() {
         }
     }
     let _ = std::panic::take_hook();
+    let _ = std::fs::remove_file(&in_flight);
+    let _ = std::fs::remove_file(in_flight.with_extension("txt"));
     println!(
-        "fuzz: {cases} mutants in {:.1} s, {accepted} accepted by the checks, {loaded} loaded and rendered; slowest {:?} (case {})",
+        "fuzz: {cases} mutants in {:.1} s, {accepted} accepted by the checks, {loaded} loaded and rendered ({too_long} with a modelIdentifier too long for a file name not packed); slowest {:?} (case {})",
         t0.elapsed().as_secs_f64(),
         slowest.0,
         slowest.1
