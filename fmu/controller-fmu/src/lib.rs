@@ -242,7 +242,7 @@ impl Model for QuadControllerFmu {
         if ticks > MAX_TICKS_PER_STEP {
             return Err(StepError::Discard(format!(
                 "communication step h = {h} s would need {ticks:e} ticks of sample_period = {ts} s, \
-                 more than the {MAX_TICKS_PER_STEP} one fmi2DoStep may run (docs/fmu-interface.md, Limits)"
+                 more than the {MAX_TICKS_PER_STEP} one fmi2DoStep may run"
             )));
         }
         if ticks < 1.0 || (ticks * ts - h).abs() > TICK_RTOL * h {

@@ -289,7 +289,7 @@ impl Model for Quadcopter {
         if substeps > MAX_SUBSTEPS_PER_STEP {
             return Err(StepError::Discard(format!(
                 "communication step h = {h} s would need {substeps:e} RK4 substeps of internal_step = {} s, \
-                 more than the {MAX_SUBSTEPS_PER_STEP:e} one fmi2DoStep may take (docs/fmu-interface.md, Limits)",
+                 more than the {MAX_SUBSTEPS_PER_STEP:e} one fmi2DoStep may take",
                 self.s.internal_step
             )));
         }
