@@ -423,6 +423,38 @@ fn a_cached_fmu_is_copied_verified_and_private() {
         read(&Fmu::open_with(&path, &cached(&cache)).unwrap()),
         "resource file"
     );
+    // A FIFO or a symlink in place of a cached file: detected at once, not waited on or
+    // followed.
+    let res = entry.join("resources/readme.txt");
+    std::fs::remove_file(&res).unwrap();
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&res)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let (tx, rx) = mpsc::channel();
+    let (p2, c2) = (path.clone(), cache.clone());
+    std::thread::spawn(move || {
+        let _ = tx.send(Fmu::open_with(&p2, &cached(&c2)).map(|f| read(&f)));
+    });
+    let got = rx
+        .recv_timeout(Duration::from_secs(5))
+        .expect("a FIFO in the cache was waited on");
+    assert_eq!(got.unwrap(), "resource file");
+    std::fs::remove_file(&res).unwrap();
+    std::os::unix::fs::symlink("/etc/hostname", &res).unwrap();
+    assert_eq!(
+        read(&Fmu::open_with(&path, &cached(&cache)).unwrap()),
+        "resource file"
+    );
+    assert!(
+        !std::fs::symlink_metadata(&res)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
     assert_eq!(cache_entries(&cache), entries);
 }
 

@@ -136,7 +136,14 @@ fn copy_verified(src: &Path, manifest: &Manifest, dest: &Path) -> Result<(), Cop
     }
     let mut buf = vec![0u8; 256 * 1024];
     for f in &manifest.files {
-        let mut input = fs::File::open(src.join(&f.path)).map_err(|_| CopyError::Damaged)?;
+        let from = src.join(&f.path);
+        // Only a regular file, not followed through a link: a FIFO planted in the cache would
+        // block the open, a symlink would copy something from elsewhere.
+        let regular = fs::symlink_metadata(&from).is_ok_and(|m| m.file_type().is_file());
+        if !regular {
+            return Err(CopyError::Damaged);
+        }
+        let mut input = fs::File::open(&from).map_err(|_| CopyError::Damaged)?;
         let target = dest.join(&f.path);
         if let Some(parent) = target.parent() {
             fs::create_dir_all(parent)
