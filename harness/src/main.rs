@@ -174,12 +174,21 @@ fn log_report(cli: &Cli, log: &LogOptions, counts: &[(String, LogCounts)]) -> Re
     }
 }
 
-/// Ctrl-C writes out the rows so far before the harness exits (status 130).
-fn flush_on_interrupt(cli: &Cli, stream: &CsvStream, what: String) -> Result<(), String> {
+/// Ctrl-C writes out the rows so far and removes the FMUs' extraction folders (exiting skips
+/// their destructors) before the harness exits (status 130).
+fn flush_on_interrupt(
+    cli: &Cli,
+    stream: &CsvStream,
+    what: String,
+    folders: Vec<PathBuf>,
+) -> Result<(), String> {
     let stream = stream.clone();
     let quiet = cli.quiet;
     ctrlc::set_handler(move || {
         let n = stream.flush();
+        for f in &folders {
+            let _ = std::fs::remove_dir_all(f);
+        }
         if !quiet {
             eprintln!("harness: interrupted: {n} rows written to {what}");
         }
@@ -898,7 +907,12 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
     // The rows go to the CSV as they come: a crash or Ctrl-C leaves those so far.
     let stream = CsvStream::new(a.output.as_deref());
     let log = a.log.options(a.output.as_deref());
-    flush_on_interrupt(cli, &stream, output_name(a.output.as_deref()))?;
+    flush_on_interrupt(
+        cli,
+        &stream,
+        output_name(a.output.as_deref()),
+        vec![fmu.folder().to_path_buf()],
+    )?;
     let rec = Recording {
         sink: Some(&stream),
         drop_rows: true,
@@ -989,7 +1003,13 @@ fn run_cmd(cli: &Cli, a: &RunArgs) -> Result<ExitCode, String> {
     master_warnings(cli, &master, &system);
     let stream = CsvStream::new(a.output.as_deref());
     let log = a.log.options(a.output.as_deref());
-    flush_on_interrupt(cli, &stream, output_name(a.output.as_deref()))?;
+    let folders = system
+        .components
+        .iter()
+        .filter_map(|c| master.any_fmu(&c.name))
+        .map(|f| f.folder().to_path_buf())
+        .collect();
+    flush_on_interrupt(cli, &stream, output_name(a.output.as_deref()), folders)?;
     let rec = Recording {
         sink: Some(&stream),
         drop_rows: true,

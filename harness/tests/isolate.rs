@@ -190,10 +190,13 @@ fn a_hung_harness_has_its_rows_on_disk_at_ctrl_c_and_at_sigkill() {
     let d = dir.path();
     let fmu = hostile_fmu(d, "hang50", "-DHANG_AT_STEP=50");
     let sys = one_fmu_system(d, &fmu);
+    let tmp = d.join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
 
-    // Ctrl-C (SIGINT) of a hung in-process simulate: the rows so far, exit status 130.
+    // Ctrl-C (SIGINT) of a hung in-process simulate: the rows so far, exit status 130, the
+    // extraction folder removed.
     let csv = d.join("int.csv");
-    let child = harness(d)
+    let child = harness(&tmp)
         .args(["simulate", p(&fmu), "--stop-time", "10", "-o", p(&csv)])
         .stderr(Stdio::piped())
         .spawn()
@@ -212,6 +215,7 @@ fn a_hung_harness_has_its_rows_on_disk_at_ctrl_c_and_at_sigkill() {
         "{stderr}"
     );
     assert_eq!(csv_rows(&csv), 50);
+    assert!(leftovers(&tmp).is_empty(), "{:?}", leftovers(&tmp));
 
     // SIGKILL of a hung run (no handler runs): the rows were flushed while it hung.
     let csv = d.join("kill.csv");

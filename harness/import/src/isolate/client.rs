@@ -394,6 +394,11 @@ impl IsolatedFmu {
         &self.inner.path
     }
 
+    /// The private folder the FMU process extracted the FMU into (removed with this).
+    pub fn folder(&self) -> &Path {
+        self.inner._dir.path()
+    }
+
     /// What the loader in the FMU process worked around ([`crate::fmu::Fmu::warnings`]).
     pub fn warnings(&self) -> &[String] {
         &self.inner.warnings

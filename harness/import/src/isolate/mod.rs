@@ -222,6 +222,15 @@ impl AnyFmu {
         }
     }
 
+    /// The private folder the FMU was extracted into, removed when the FMU is dropped (e.g.
+    /// for a Ctrl-C handler that exits without dropping it).
+    pub fn folder(&self) -> &std::path::Path {
+        match self {
+            AnyFmu::Local(f) => f.extracted_dir(),
+            AnyFmu::Isolated(f) => f.folder(),
+        }
+    }
+
     /// The in-process FMU, if it is one.
     pub fn local(&self) -> Option<&Fmu> {
         match self {
