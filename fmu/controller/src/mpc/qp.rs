@@ -169,7 +169,11 @@ impl FastPath {
                 ));
             }
             let slack_ok = |i: usize, c: Option<usize>| {
-                (nf..n).all(|j| dense[i * n + j] == if Some(j) == c { -1.0 } else { 0.0 })
+                // The slack column as a plain index (none: past the end) before the loop: a
+                // comparison with `Some(j)` reads the payload of a `None`, which memcheck
+                // reports as a jump on an uninitialised value.
+                let c = c.map_or(n, |c| c);
+                (nf..n).all(|j| dense[i * n + j] == if j == c { -1.0 } else { 0.0 })
             };
             if !slack_ok(up, row.slack) || row.lower.is_some_and(|l| !slack_ok(l, row.slack)) {
                 return Err(format!("fast row {r}: slack columns do not match"));
