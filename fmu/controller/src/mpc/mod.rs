@@ -146,7 +146,11 @@ impl TwoLayerMpc {
             },
             dt,
             model: *model,
-            track: Tracked::new(reference),
+            track: {
+                let mut track = Tracked::new(reference);
+                track.reserve_horizon(na + 1);
+                track
+            },
             tuning: *tuning,
             join_limits,
             att,
@@ -311,9 +315,7 @@ impl Controller for TwoLayerMpc {
         };
         let eta_dot = eta_dot_from_omega(y.eta, y.omega);
         self.maybe_join(t, y, eta_dot, d_hat);
-        for (s, r) in self.refs.iter_mut().enumerate() {
-            *r = self.track.sample(t + s as f64 * self.dt);
-        }
+        self.track.sample_horizon(t, self.dt, &mut self.refs);
         let x0 = [y.pos[0], y.pos[1], y.pos[2], y.vel[0], y.vel[1], y.vel[2]];
         let att_stats = self.att.step(x0, y.eta[2], &self.refs, d_hat);
         let u = self.att.plan()[0];

@@ -539,6 +539,9 @@ pub struct Tracked {
     base: Arc<Reference>,
     join: Option<Join>,
     yaw: Option<YawJoin>,
+    /// The samples of the last [`Tracked::sample_horizon`], with their times: a horizon one
+    /// sample later shares all but one of them. Emptied whenever the join or the yaw changes.
+    memo: Vec<(f64, RefSample)>,
 }
 
 impl Tracked {
@@ -547,6 +550,39 @@ impl Tracked {
             base,
             join: None,
             yaw: None,
+            memo: Vec::new(),
+        }
+    }
+
+    /// Room for horizons of `n` samples, so [`Tracked::sample_horizon`] never allocates.
+    pub fn reserve_horizon(&mut self, n: usize) {
+        self.memo.reserve(n.saturating_sub(self.memo.len()));
+    }
+
+    /// `out[s] = self.sample(t0 + s dt)`, bitwise: a sample whose time equals, bit for bit, one
+    /// of the previous call's is copied from it instead of evaluated again (the reference is a
+    /// pure function of the time while the join and the yaw stay; a step later the horizon
+    /// shares all but its last sample with the one before). No heap allocation once
+    /// [`Tracked::reserve_horizon`] has sized it (issue: performance).
+    pub fn sample_horizon(&mut self, t0: f64, dt: f64, out: &mut [RefSample]) {
+        let mut j = 0;
+        for (s, r) in out.iter_mut().enumerate() {
+            let t = t0 + s as f64 * dt;
+            while j < self.memo.len() && self.memo[j].0 < t {
+                j += 1;
+            }
+            *r = match self.memo.get(j) {
+                Some(&(tm, m)) if tm.to_bits() == t.to_bits() => m,
+                _ => self.sample(t),
+            };
+        }
+        self.memo.clear();
+        if self.memo.capacity() >= out.len() {
+            self.memo.extend(
+                out.iter()
+                    .enumerate()
+                    .map(|(s, r)| (t0 + s as f64 * dt, *r)),
+            );
         }
     }
 
@@ -564,10 +600,12 @@ impl Tracked {
 
     pub fn set_join(&mut self, j: Option<Join>) {
         self.join = j;
+        self.memo.clear();
     }
 
     pub fn set_yaw(&mut self, y: Option<YawJoin>) {
         self.yaw = y;
+        self.memo.clear();
     }
 
     /// The tracked reference at `t`: the base reference's sample where no join acts (bitwise),
