@@ -571,11 +571,23 @@ fn run_specs(
                         let stream = out.map(|d| {
                             CsvStream::new(Some(&d.join(format!("{}.csv", spec.label()))))
                         });
+                        // Every log message of the run's FMUs to `LABEL.log` beside its CSV
+                        // (created at the first message; memory keeps the default cap).
                         let rec = Recording {
                             sink: stream.as_ref().map(|s| s as &dyn RowSink),
+                            log: LogOptions {
+                                file: out.map(|d| {
+                                    LogFile::new(&d.join(format!("{}.log", spec.label())))
+                                }),
+                                ..LogOptions::default()
+                            },
                             ..Recording::default()
                         };
                         let r = study::run_with(m, spec, &[], Some(&tick), &rec);
+                        if let Some(Err(e)) = rec.log.file.as_ref().map(LogFile::finish) {
+                            eprintln!("harness: error: the log of {}: {e}", spec.label());
+                        }
+                        drop(rec);
                         if let Some(Err(e)) = stream.map(|s| s.finish(true)) {
                             eprintln!("harness: error: writing the rows of {}: {e}", spec.label());
                         }

@@ -563,3 +563,28 @@ fn jacobi_with_delay_compensation_is_within_1_3x_of_gauss_seidel() {
         assert_eq!(j["status"], "completed", "{what}");
     }
 }
+
+/// `study --out`: every log message of a run's FMUs goes to `LABEL.log` beside its CSV (the
+/// memory keeps only the capped records). A refused parameter is such a message.
+#[test]
+fn study_out_writes_each_runs_log_messages_to_a_file() {
+    let dir = fmu_dir();
+    let out = tempfile::tempdir().expect("temp dir");
+    let res = Command::new(env!("CARGO_BIN_EXE_harness"))
+        .current_dir(root())
+        .args(["study", "--scenario", "1", "--controller", "mpc"])
+        .args(["--set", "controller.att_Np=1000", "--fmu-dir"])
+        .arg(&dir)
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .expect("run harness");
+    assert!(!res.status.success(), "a refused parameter fails the run");
+    let log = std::fs::read_to_string(out.path().join("paper_1_mpc_default.log"))
+        .expect("the run's log file");
+    assert!(
+        log.contains("[fmi2Error] controller") && log.contains("'att_Np'") && log.contains("1000"),
+        "log file: {log}"
+    );
+    assert!(out.path().join("paper_1_mpc_default.csv").exists());
+}
