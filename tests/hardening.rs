@@ -722,3 +722,34 @@ fn writing_every_start_value_keeps_the_selected_tuning() {
 fn leak(s: &str) -> &'static str {
     Box::leak(s.to_string().into_boxed_str())
 }
+
+/// The thrust before the start (`T_prev0`) far from the feasible band once made the first
+/// attitude QP infeasible and the fallback's clamp panic (fmi2Fatal at t = 0). 1, 5.6 and 10 N:
+/// both MPC controllers initialize and fly 100 steps with fmi2OK and finite commands inside
+/// the thrust box (they start from the nearest bound).
+#[test]
+fn previous_thrust_far_from_hover_runs_through_the_fmu() {
+    let m = Model::open(CONTROLLER);
+    let o = m.outputs();
+    let t_vr = m.vr("T");
+    for kind in [1, 2] {
+        for t_prev0 in [1.0, 5.6, 10.0] {
+            let c = m.instantiate("t_prev0");
+            c.initialize(&[P::I("controller", kind), P::R("T_prev0", t_prev0)]);
+            let (t_min, t_max) = (c.get_r("T_min"), c.get_r("T_max"));
+            for k in 0..100 {
+                c.step_ok(k);
+                let (s, t) = c.get_real(&[t_vr]);
+                c.ok(s, "fmi2GetReal(T)");
+                assert!(
+                    t[0].is_finite() && t[0] >= t_min - 1e-9 && t[0] <= t_max + 1e-9,
+                    "controller {kind}, T_prev0 = {t_prev0}: step {k} thrust {}",
+                    t[0]
+                );
+            }
+            // Every output finite after the run (`record` asserts fmi2OK on the read).
+            let bits = c.record(&o);
+            assert!(bits.iter().all(|b| f64::from_bits(*b).is_finite()));
+        }
+    }
+}
