@@ -35,7 +35,8 @@ fn main() {
     if let Some(v) = env::<f64>("QXVZ") {
         tuning.attitude.qx[5] = v;
     }
-    let bw: f64 = env("BW").unwrap_or(quad_controller::mpc::observer::OBSERVER_BANDWIDTH);
+    // BW: one bandwidth on every axis; unset, the shipped per-axis observer (docs/design.md §5.6).
+    let bw: Option<f64> = env("BW");
     let plant = QuadParams::default();
     let mm: Vec<f64> = std::env::var("MM")
         .unwrap_or("1.0,0.98,1.02,0.952,1.048".into())
@@ -62,9 +63,13 @@ fn main() {
                 model.m = plant.m * f;
                 let reference =
                     Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
-                let mut ctrl =
-                    TwoLayerMpc::with_bandwidth(&tuning, &model, reference.clone(), dob, bw)
-                        .unwrap();
+                let mut ctrl = match bw {
+                    Some(bw) => {
+                        TwoLayerMpc::with_bandwidth(&tuning, &model, reference.clone(), dob, bw)
+                    }
+                    None => TwoLayerMpc::new(&tuning, &model, reference.clone(), dob),
+                }
+                .unwrap();
                 // MODEL_HOVER: the old start, u_{-1} = the model's m g (run_with now sets the plant's).
                 let model_hover = std::env::var("MODEL_HOVER").is_ok();
                 let scen = Scenario::from_number(sc).unwrap();
