@@ -96,6 +96,7 @@ fn kkt_residual(seq: &QpSequence, p: &[f64], st: &QpStep, r: &ReplayStep) -> f64
     worst
 }
 
+#[derive(Default)]
 struct Tally {
     qps: usize,
     fast: usize,
@@ -154,13 +155,7 @@ fn replay(seq: &QpSequence, steps: &[QpStep], tally: &mut Tally) {
 #[test]
 fn recorded_closed_loop_qps_match_clarabel() {
     let all = recorded();
-    let mut tally = Tally {
-        qps: 0,
-        fast: 0,
-        declined: 0,
-        worst_kkt: 0.0,
-        worst_diff: 0.0,
-    };
+    let mut tally = Tally::default();
     for seq in &all {
         replay(seq, &seq.steps, &mut tally);
     }
@@ -185,13 +180,7 @@ fn random_qps_of_the_recorded_shapes_match_clarabel() {
         state ^= state >> 27;
         (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut tally = Tally {
-        qps: 0,
-        fast: 0,
-        declined: 0,
-        worst_kkt: 0.0,
-        worst_diff: 0.0,
-    };
+    let mut tally = Tally::default();
     for seq in recorded() {
         let (n, m) = seq.dims();
         let nf = seq.fast.as_ref().map_or(n, |f| f.0);

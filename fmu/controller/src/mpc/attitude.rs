@@ -105,10 +105,9 @@ pub struct AttitudeMpc {
     svec: Vec<[f64; 3]>,
     /// Move blocking: the decision variables are the input deviations at the knot steps
     /// `knots` (first 0, last Np-1); the deviation at any other step is the linear interpolation
-    /// of its two neighbouring knots, `seg[s] = (b, w)`: `z_s = (1 - w) zeta_b + w zeta_{b+1}`.
+    /// of its two neighbouring knots, `z_s = (1 - w) zeta_b + w zeta_{b+1}`: `spread[s]`, the
+    /// (at most two) knots of step `s` with their weights.
     knots: Vec<usize>,
-    seg: Vec<(usize, f64)>,
-    /// The same map as `seg`, as the (at most two) knots each step spreads onto with weights.
     spread: Vec<Spread>,
     /// The gradient in `z` before the reduction `q = M' q_z`.
     qz: Vec<f64>,
@@ -187,8 +186,8 @@ impl AttitudeMpc {
         }
         let a = super::qp::csc_from_dense(m, nv, &dense);
         let hover = [model.hover_thrust(), 0.0, 0.0];
-        let spread = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
-        let p_const = input_weight_hessian(tun, &seg, nv);
+        let spread: Vec<Spread> = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
+        let p_const = input_weight_hessian(tun, &spread, nv);
         let mut me = Self {
             n,
             dt,
@@ -216,7 +215,6 @@ impl AttitudeMpc {
             hq: vec![[0.0; 2]; n],
             svec: vec![[0.0; 3]; n + 1],
             knots,
-            seg,
             spread,
             qz: vec![0.0; nz],
             p_const,
@@ -489,13 +487,9 @@ impl AttitudeMpc {
         if stats.status == SolveStatus::Failed {
             self.plan.copy_within(1.., 0);
         } else {
-            for (s, &(b, w)) in self.seg.iter().enumerate() {
+            for (s, sp) in self.spread.iter().enumerate() {
                 for c in 0..3 {
-                    let mut z = (1.0 - w) * self.qp.x[3 * b + c];
-                    if w != 0.0 {
-                        z += w * self.qp.x[3 * (b + 1) + c];
-                    }
-                    self.plan[s][c] = z + self.uref[s][c];
+                    self.plan[s][c] = sp.interpolate(&self.qp.x, c) + self.uref[s][c];
                 }
             }
         }
@@ -634,14 +628,22 @@ impl Spread {
             }
         }
     }
+
+    /// The step's value of input `c` from the knot values `x` (`3 K`, knot-major).
+    fn interpolate(&self, x: &[f64], c: usize) -> f64 {
+        let mut v = self.weights[0] * x[3 * self.knots[0] + c];
+        if self.len == 2 {
+            v += self.weights[1] * x[3 * self.knots[1] + c];
+        }
+        v
+    }
 }
 
 /// `M' D M` (dense `nv x nv`, both triangles) of the input weights of eq. 7-9:
 /// `sum_s |z_s|^2_Qu + |z_s - z_{s-1}|^2_Qdu` (the `s = 0` rate term's `u_{-1}` part is in `q`).
-fn input_weight_hessian(tun: &AttitudeTuning, seg: &[(usize, f64)], nv: usize) -> Vec<f64> {
-    let n = seg.len();
+fn input_weight_hessian(tun: &AttitudeTuning, spread: &[Spread], nv: usize) -> Vec<f64> {
+    let n = spread.len();
     let (qu, qdu) = (tun.qu, tun.qdu);
-    let spread: Vec<Spread> = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
     let mut p = vec![0.0; nv * nv];
     let mut add = |s1: usize, s2: usize, c: usize, v: f64| {
         let (a, b) = (spread[s1], spread[s2]);
@@ -780,16 +782,7 @@ mod tests {
                 })
                 .collect();
             let z: Vec<f64> = (0..nv)
-                .map(|i| {
-                    let (b, w) = mpc.seg[i / 3];
-                    let c = i % 3;
-                    (1.0 - w) * zeta[3 * b + c]
-                        + if w != 0.0 {
-                            w * zeta[3 * (b + 1) + c]
-                        } else {
-                            0.0
-                        }
-                })
+                .map(|i| mpc.spread[i / 3].interpolate(&zeta, i % 3))
                 .collect();
             let mut blocked = 0.0;
             for i in 0..nk {

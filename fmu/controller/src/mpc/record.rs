@@ -126,16 +126,20 @@ impl QpSequence {
     }
 
     fn push(&mut self, qp: &Qp) {
-        let same_p = self
+        // `P` as the replay will hold it: the last step that carried one, else the pattern's.
+        let current = self
             .steps
             .iter()
             .rev()
             .find(|s| !s.p.is_empty())
-            .map(|s| &s.p)
-            == Some(&qp.p)
-            || (self.steps.is_empty() && self.p.nzval == qp.p);
+            .map_or(&self.p.nzval, |s| &s.p);
+        let p = if *current == qp.p {
+            Vec::new()
+        } else {
+            qp.p.clone()
+        };
         self.steps.push(QpStep {
-            p: if same_p { Vec::new() } else { qp.p.clone() },
+            p,
             q: qp.q.clone(),
             b: qp.b.clone(),
         });
