@@ -935,7 +935,10 @@ fn simulate_cmd(cli: &Cli, a: &SimulateArgs) -> Result<ExitCode, String> {
         pb.set_length(total as u64);
         pb.set_position(done as u64);
     };
-    let res = simulate::simulate_with(&fmu, &opts, Some(&progress), &rec);
+    // A hidden bar (--quiet, stderr not a terminal) still reads the clock on every update:
+    // no progress callback then (1 % of a plant simulate's time).
+    let progress = (!pb.is_hidden()).then_some(&progress as fmi2_import::master::Progress);
+    let res = simulate::simulate_with(&fmu, &opts, progress, &rec);
     pb.finish_and_clear();
     let name = fmu.model_name().to_string();
     match res {

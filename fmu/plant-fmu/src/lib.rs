@@ -304,12 +304,7 @@ impl Model for Quadcopter {
             })?;
         // Beyond the plausibility limits the flight has diverged as surely as at infinity
         // (and the controller would refuse the measurement): the step is not taken.
-        let bad_output = Applied::FIELDS.iter().find_map(|f| {
-            f.elements().find_map(|e| {
-                let x = (f.get)(&applied, e.index);
-                (!x.is_finite()).then(|| format!("output {} = {x} is not finite", e.name))
-            })
-        });
+        let bad_output = non_finite_output(&applied);
         let implausible = plant.state().check_plausible("plant state").err();
         if let Some(why) = implausible.map(|e| e.to_string()).or(bad_output) {
             *plant = before;
@@ -369,6 +364,24 @@ impl Model for Quadcopter {
         *self = restored;
         Ok(())
     }
+}
+
+/// The first output of `applied` that is not finite, as a message. Checked by index, the
+/// element's name (a formatted String) made only for the message, so a step allocates nothing
+/// here (formatting every name was a fifth of a step's time).
+fn non_finite_output(applied: &Applied) -> Option<String> {
+    Applied::FIELDS.iter().find_map(|f| {
+        (0..f.len()).find_map(|i| {
+            let x = (f.get)(applied, i);
+            (!x.is_finite()).then(|| {
+                let name = f
+                    .elements()
+                    .nth(i)
+                    .map_or_else(|| f.name.to_string(), |e| e.name);
+                format!("output {name} = {x} is not finite")
+            })
+        })
+    })
 }
 
 fn declaration() -> Result<Declaration<Quadcopter>, String> {
@@ -502,3 +515,45 @@ fn declaration() -> Result<Declaration<Quadcopter>, String> {
 }
 
 fmi2_export::export_fmu!(Quadcopter);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_output_is_named() {
+        let ok = Applied {
+            thrust: 4.9,
+            tau: [0.0; 3],
+            rotor_speeds: [641.0; 4],
+            wind: [1.0, 2.0, 0.0],
+        };
+        assert_eq!(non_finite_output(&ok), None);
+        let wind = Applied {
+            wind: [1.0, f64::NAN, 0.0],
+            ..ok
+        };
+        assert_eq!(
+            non_finite_output(&wind).as_deref(),
+            Some("output wind_used_y = NaN is not finite")
+        );
+        let thrust = Applied {
+            thrust: f64::INFINITY,
+            rotor_speeds: [f64::NAN; 4],
+            ..ok
+        };
+        // The first in the declaration's order: the rotor speeds come before the thrust.
+        assert_eq!(
+            non_finite_output(&thrust).as_deref(),
+            Some("output w1 = NaN is not finite")
+        );
+        let tau = Applied {
+            tau: [0.0, 0.0, f64::NEG_INFINITY],
+            ..ok
+        };
+        assert_eq!(
+            non_finite_output(&tau).as_deref(),
+            Some("output tau_psi_applied = -inf is not finite")
+        );
+    }
+}

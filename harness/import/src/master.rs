@@ -175,6 +175,17 @@ impl Recording<'_> {
             table.rows.push(row);
         }
     }
+
+    /// [`Recording::row`] of a borrowed row: copied only when the table keeps it, so a caller
+    /// reusing one buffer allocates nothing per row when the rows are dropped.
+    pub(crate) fn row_slice(&self, table: &mut Table, row: &[f64]) {
+        if let Some(s) = self.sink {
+            s.row(row);
+        }
+        if !self.drop_rows {
+            table.rows.push(row.to_vec());
+        }
+    }
 }
 
 /// Called after every sweep with (sweeps done, sweeps in total).

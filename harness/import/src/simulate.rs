@@ -169,6 +169,8 @@ struct Recorder {
     buf_r: Vec<f64>,
     buf_i: Vec<i32>,
     buf_b: Vec<bool>,
+    /// The row being recorded (reused).
+    row: Vec<f64>,
 }
 
 impl Recorder {
@@ -184,6 +186,7 @@ impl Recorder {
             buf_r: Vec::new(),
             buf_i: Vec::new(),
             buf_b: Vec::new(),
+            row: Vec::new(),
         };
         for (ty, kind) in [
             (VarType::Real, ColumnKind::Real),
@@ -203,6 +206,7 @@ impl Recorder {
         rec.buf_r = vec![0.0; rec.real.len()];
         rec.buf_i = vec![0; rec.int.len()];
         rec.buf_b = vec![false; rec.boolean.len()];
+        rec.row = Vec::with_capacity(names.len());
         (rec, Table::with_kinds(names, kinds))
     }
 
@@ -244,14 +248,15 @@ impl Recorder {
         inst.do_step_read(t, h, out)
     }
 
-    /// The row of the values last read.
-    fn push(&self, t: f64, table: &mut Table, rec: &Recording) {
-        let mut row = Vec::with_capacity(table.names.len());
+    /// The row of the values last read, assembled in the one buffer `row`.
+    fn push(&mut self, t: f64, table: &mut Table, rec: &Recording) {
+        let row = &mut self.row;
+        row.clear();
         row.push(t);
         row.extend(&self.buf_r);
         row.extend(self.buf_i.iter().map(|v| f64::from(*v)));
         row.extend(self.buf_b.iter().map(|b| if *b { 1.0 } else { 0.0 }));
-        rec.row(table, row);
+        rec.row_slice(table, row);
     }
 }
 

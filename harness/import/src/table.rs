@@ -121,8 +121,12 @@ pub fn format_real(v: f64) -> String {
     s
 }
 
-/// [`format_real`] appended to `out`. ryu finds the shortest round-trip digits; they are laid
-/// out as Python's `repr` does: positional for decimal exponents -4 to 15, else `d.ddde+XX`.
+/// [`format_real`] appended to `out`. ryu finds the shortest round-trip digits and lays them
+/// out positionally for decimal exponents -5 to 15 (`0.00001234`), else as `1.234e-7`; Python's
+/// `repr` is positional for -4 to 15 only and writes its exponents signed, at least two digits
+/// (`1.234e-07`). So ryu's text is taken as it is in the common case (no `e`, not `0.0000`), and
+/// only the rest is laid out again from its digits (formatting was a third of a plant
+/// `harness simulate`, docs/fmi.md §16.6).
 fn push_real(out: &mut String, buf: &mut ryu::Buffer, v: f64) {
     if v.is_nan() {
         out.push_str("nan");
@@ -132,72 +136,73 @@ fn push_real(out: &mut String, buf: &mut ryu::Buffer, v: f64) {
         out.push_str(if v > 0.0 { "inf" } else { "-inf" });
         return;
     }
-    if v.is_sign_negative() {
+    let s = buf.format_finite(v);
+    let b = s.as_bytes();
+    let unsigned = b.strip_prefix(b"-").unwrap_or(b);
+    if !b.contains(&b'e') && !unsigned.starts_with(b"0.0000") {
+        out.push_str(s);
+        return;
+    }
+    push_real_relaid(out, s);
+}
+
+/// The cases of [`push_real`] where ryu's layout is not Python's: `s` (ryu's text of a finite
+/// value) laid out again from its significant digits and decimal exponent.
+fn push_real_relaid(out: &mut String, s: &str) {
+    let (neg, s) = match s.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, s),
+    };
+    if neg {
         out.push('-');
     }
-    let s = buf.format_finite(v.abs()).as_bytes();
-    // The significant digits and the decimal exponent of the first one.
-    let (mant, exp) = match s.iter().position(|&c| c == b'e') {
-        Some(i) => {
-            let e: i32 = std::str::from_utf8(&s[i + 1..])
-                .ok()
-                .and_then(|t| t.parse().ok())
-                .unwrap_or(0);
-            (&s[..i], e)
-        }
+    let (mant, exp) = match s.split_once('e') {
+        Some((m, e)) => (m, e.parse::<i32>().unwrap_or(0)),
         None => (s, 0),
     };
-    let point = mant.iter().position(|&c| c == b'.').unwrap_or(mant.len());
-    let mut digits = [0u8; 40];
-    let mut n = 0;
+    let point = mant.find('.').unwrap_or(mant.len());
+    // The significant digits, and the decimal exponent `p` of the first one.
+    let mut digits = String::with_capacity(24);
     let mut p = exp + point as i32 - 1;
-    for &c in mant.iter().filter(|c| c.is_ascii_digit()) {
-        if n == 0 && c == b'0' {
+    for c in mant.chars().filter(char::is_ascii_digit) {
+        if digits.is_empty() && c == '0' {
             p -= 1;
             continue;
         }
-        if n < digits.len() {
-            digits[n] = c;
-            n += 1;
-        }
+        digits.push(c);
     }
-    while n > 0 && digits[n - 1] == b'0' {
-        n -= 1;
-    }
-    if n == 0 {
+    let digits = digits.trim_end_matches('0');
+    if digits.is_empty() {
         out.push_str("0.0");
         return;
     }
-    let digits = &digits[..n];
-    fn text(d: &[u8]) -> &str {
-        std::str::from_utf8(d).unwrap_or("")
-    }
+    let n = digits.len();
     if (-4..16).contains(&p) {
         if p < 0 {
             out.push_str("0.");
             for _ in 0..(-p - 1) {
                 out.push('0');
             }
-            out.push_str(text(digits));
+            out.push_str(digits);
         } else {
             let int = p as usize + 1;
             if n <= int {
-                out.push_str(text(digits));
+                out.push_str(digits);
                 for _ in n..int {
                     out.push('0');
                 }
                 out.push_str(".0");
             } else {
-                out.push_str(text(&digits[..int]));
+                out.push_str(&digits[..int]);
                 out.push('.');
-                out.push_str(text(&digits[int..]));
+                out.push_str(&digits[int..]);
             }
         }
     } else {
-        out.push_str(text(&digits[..1]));
+        out.push_str(&digits[..1]);
         if n > 1 {
             out.push('.');
-            out.push_str(text(&digits[1..]));
+            out.push_str(&digits[1..]);
         }
         let _ = write!(out, "e{}{:02}", if p < 0 { '-' } else { '+' }, p.abs());
     }
@@ -214,14 +219,20 @@ pub trait RowSink {
 
 /// Rows written between two flushes at most.
 pub const FLUSH_ROWS: usize = 256;
-/// A background thread flushes rows older than this (a hung FMU leaves them on disk).
+/// Rows older than this are flushed by the writer thread (a hung FMU leaves them on disk).
 pub const FLUSH_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
+/// Rows handed to the writer thread at a time.
+const BATCH_ROWS: usize = 64;
+/// Batches waiting for the writer at most: beyond, [`RowSink::row`] waits (bounded memory).
+const MAX_QUEUED: usize = 8;
 
 enum Target {
     File(PathBuf),
     Stdout,
 }
 
+/// The text side: the file, the formatting buffer and the counts. Written by whoever holds
+/// its lock: the writer thread, or [`CsvStream::flush`] / [`CsvStream::finish`].
 struct Stream {
     target: Target,
     out: Option<Box<dyn Write + Send>>,
@@ -248,7 +259,7 @@ impl Stream {
     }
 
     /// Creates the file and writes the header; false after an error.
-    fn open(&mut self, shared: &Arc<Mutex<Stream>>) -> bool {
+    fn open(&mut self) -> bool {
         if self.out.is_some() {
             return true;
         }
@@ -275,8 +286,40 @@ impl Stream {
         }
         self.out = Some(out);
         self.unflushed = 1;
-        spawn_flusher(Arc::downgrade(shared));
         true
+    }
+
+    /// One row, a whole line into the buffered file (so the file only ever holds whole
+    /// lines); a flush every [`FLUSH_ROWS`] rows.
+    fn write_row(&mut self, row: &[f64]) {
+        if !self.open() {
+            return;
+        }
+        let mut line = std::mem::take(&mut self.line);
+        line.clear();
+        push_row(&mut line, row, &self.kinds);
+        let res = match self.out.as_mut() {
+            Some(w) => w.write_all(line.as_bytes()),
+            None => Ok(()),
+        };
+        self.line = line;
+        match res {
+            Ok(()) => {
+                self.rows += 1;
+                self.unflushed += 1;
+                if self.unflushed >= FLUSH_ROWS {
+                    self.flush();
+                }
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    /// The rows of a batch, `width` values each (the last one possibly shorter).
+    fn write_batch(&mut self, values: &[f64], width: usize) {
+        for row in values.chunks(width.max(1)) {
+            self.write_row(row);
+        }
     }
 
     fn flush(&mut self) {
@@ -292,36 +335,151 @@ impl Stream {
     }
 }
 
-fn spawn_flusher(stream: std::sync::Weak<Mutex<Stream>>) {
-    // Detached: it ends at the first tick after the stream is dropped.
-    let _ = std::thread::Builder::new()
-        .name("csv-flush".into())
-        .spawn(move || {
-            loop {
-                std::thread::sleep(FLUSH_PERIOD);
-                let Some(s) = stream.upgrade() else { return };
-                s.lock().unwrap_or_else(|e| e.into_inner()).flush();
+impl Drop for Stream {
+    fn drop(&mut self) {
+        self.unflushed = 1;
+        self.flush();
+    }
+}
+
+/// The rows between the recording thread and the writer: a batch being filled, full batches
+/// in order, and emptied buffers to reuse (so no row allocates).
+struct Queue {
+    /// Values per row: the columns [`RowSink::begin`] named.
+    width: usize,
+    filling: Vec<f64>,
+    full: std::collections::VecDeque<Vec<f64>>,
+    free: Vec<Vec<f64>>,
+    /// The writer thread was started (or could not be: then `row` writes itself).
+    started: bool,
+    writer: bool,
+    closing: bool,
+}
+
+impl Queue {
+    /// The oldest rows not yet written: a full batch, else (with `partial`) the one filling.
+    fn take(&mut self, partial: bool) -> Option<Vec<f64>> {
+        if let Some(b) = self.full.pop_front() {
+            return Some(b);
+        }
+        if partial && !self.filling.is_empty() {
+            let next = self.free.pop().unwrap_or_default();
+            return Some(std::mem::replace(&mut self.filling, next));
+        }
+        None
+    }
+
+    fn recycle(&mut self, mut b: Vec<f64>) {
+        b.clear();
+        if self.free.len() <= MAX_QUEUED {
+            self.free.push(b);
+        }
+    }
+}
+
+struct Shared {
+    /// Locked before `queue` wherever both are held, so rows are written in order.
+    stream: Mutex<Stream>,
+    queue: Mutex<Queue>,
+    /// A batch is full, or the stream closes (the writer waits on it).
+    ready: std::sync::Condvar,
+    /// The queue has room again (a recording thread ahead of the writer waits on it).
+    space: std::sync::Condvar,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // Rows are whole lines and batches whole rows: a panic elsewhere cannot leave either
+    // half-done.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl Shared {
+    /// Writes the queued rows (with `partial`, the batch being filled too) into `s`.
+    fn drain(&self, s: &mut Stream, partial: bool) {
+        loop {
+            let (batch, width) = {
+                let mut q = lock(&self.queue);
+                match q.take(partial) {
+                    Some(b) => (b, q.width),
+                    None => return,
+                }
+            };
+            self.space.notify_all();
+            s.write_batch(&batch, width);
+            lock(&self.queue).recycle(batch);
+        }
+    }
+
+    /// Every row recorded so far written and flushed.
+    fn flush_all(&self, s: &mut Stream) {
+        self.drain(s, true);
+        s.unflushed = s.unflushed.max(1);
+        s.flush();
+    }
+
+    /// The writer thread: formats and writes the rows while the recording thread steps the
+    /// FMUs, flushing every [`FLUSH_ROWS`] rows and [`FLUSH_PERIOD`] after the last flush.
+    fn write_loop(&self) {
+        let mut last_flush = std::time::Instant::now();
+        loop {
+            let mut q = lock(&self.queue);
+            let deadline = last_flush + FLUSH_PERIOD;
+            while q.full.is_empty() && !q.closing {
+                let now = std::time::Instant::now();
+                if now >= deadline {
+                    break;
+                }
+                q = self
+                    .ready
+                    .wait_timeout(q, deadline - now)
+                    .unwrap_or_else(|e| e.into_inner())
+                    .0;
             }
-        });
+            let closing = q.closing;
+            drop(q);
+            let due = std::time::Instant::now() >= deadline;
+            let mut s = lock(&self.stream);
+            if due || closing {
+                self.flush_all(&mut s);
+                last_flush = std::time::Instant::now();
+            } else {
+                self.drain(&mut s, false);
+            }
+            drop(s);
+            if closing {
+                return;
+            }
+        }
+    }
 }
 
 /// A CSV written as the rows come ([`RowSink`]): the file is created with its header at the
 /// first row (a run that records nothing leaves no file, unless [`CsvStream::finish`] asks for
-/// the header), rows are flushed every [`FLUSH_ROWS`] rows, by a background thread
-/// [`FLUSH_PERIOD`] after they were written, and by [`CsvStream::finish`] (and on drop): a
-/// crash, a hang or Ctrl-C of the host leaves the rows so far on disk. The text is exactly
-/// [`Table::write_csv`]'s. Cheap to clone (one shared stream), e.g. for a Ctrl-C handler.
+/// the header), rows are flushed every [`FLUSH_ROWS`] rows, [`FLUSH_PERIOD`] after the last
+/// flush, and by [`CsvStream::flush`], [`CsvStream::finish`] and on drop: a crash, a hang or
+/// Ctrl-C of the host leaves the rows so far on disk. The text is exactly
+/// [`Table::write_csv`]'s.
+///
+/// The rows are formatted and written by a thread of the stream's own, handed over in reused
+/// batches of [`BATCH_ROWS`] rows (at most [`MAX_QUEUED`] waiting), so the formatting overlaps
+/// the stepping and no row allocates (docs/fmi.md §16.6). Cheap to clone (one shared stream),
+/// e.g. for a Ctrl-C handler.
 #[derive(Clone)]
 pub struct CsvStream {
-    shared: Arc<Mutex<Stream>>,
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    shared: Arc<Shared>,
+    writer: Mutex<Option<std::thread::JoinHandle<()>>>,
 }
 
 impl CsvStream {
     /// To `path` (its folder created if needed), or to stdout if `None`.
     pub fn new(path: Option<&Path>) -> CsvStream {
         let target = path.map_or(Target::Stdout, |p| Target::File(p.to_path_buf()));
-        CsvStream {
-            shared: Arc::new(Mutex::new(Stream {
+        let shared = Shared {
+            stream: Mutex::new(Stream {
                 target,
                 out: None,
                 names: Vec::new(),
@@ -330,87 +488,270 @@ impl CsvStream {
                 unflushed: 0,
                 line: String::new(),
                 error: None,
-            })),
+            }),
+            queue: Mutex::new(Queue {
+                width: 0,
+                filling: Vec::new(),
+                full: std::collections::VecDeque::with_capacity(MAX_QUEUED + 1),
+                free: Vec::new(),
+                started: false,
+                writer: false,
+                closing: false,
+            }),
+            ready: std::sync::Condvar::new(),
+            space: std::sync::Condvar::new(),
+        };
+        CsvStream {
+            inner: Arc::new(Inner {
+                shared: Arc::new(shared),
+                writer: Mutex::new(None),
+            }),
         }
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, Stream> {
-        // Rows are whole lines: a panic elsewhere cannot leave one half-appended.
-        self.shared.lock().unwrap_or_else(|e| e.into_inner())
-    }
-
-    /// Rows written so far.
+    /// Rows written so far (those still queued for the writer not counted).
     pub fn rows(&self) -> u64 {
-        self.lock().rows
+        lock(&self.inner.shared.stream).rows
     }
 
     /// Writes out every row so far; the rows written.
     pub fn flush(&self) -> u64 {
-        let mut s = self.lock();
-        s.unflushed = 1;
-        s.flush();
+        let sh = &self.inner.shared;
+        let mut s = lock(&sh.stream);
+        sh.flush_all(&mut s);
         s.rows
     }
 
     /// Flushes; with `header`, a stream that got no row still writes its header (once
     /// [`RowSink::begin`] named the columns). The rows written, or the first write error.
     pub fn finish(&self, header: bool) -> Result<u64, String> {
-        let mut s = self.lock();
+        let sh = &self.inner.shared;
+        let mut s = lock(&sh.stream);
+        sh.drain(&mut s, true);
         if header && s.out.is_none() && !s.names.is_empty() {
-            s.open(&self.shared);
+            s.open();
         }
-        s.unflushed = 1;
-        s.flush();
+        sh.flush_all(&mut s);
         match &s.error {
             Some(e) => Err(e.clone()),
             None => Ok(s.rows),
+        }
+    }
+
+    /// Starts the writer thread (at the first row); false if it cannot be started, and the
+    /// rows are then written by the recording thread itself.
+    fn start_writer(&self) -> bool {
+        let shared = Arc::clone(&self.inner.shared);
+        match std::thread::Builder::new()
+            .name("csv-writer".into())
+            .spawn(move || {
+                let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    shared.write_loop();
+                }));
+                if done.is_err() {
+                    // The recording thread then writes the rows itself, none waits for ever.
+                    lock(&shared.queue).writer = false;
+                    shared.space.notify_all();
+                }
+            }) {
+            Ok(h) => {
+                *lock(&self.inner.writer) = Some(h);
+                true
+            }
+            Err(_) => false,
         }
     }
 }
 
 impl RowSink for CsvStream {
     fn begin(&self, names: &[String], kinds: &[ColumnKind]) {
-        let mut s = self.lock();
+        let sh = &self.inner.shared;
+        let mut s = lock(&sh.stream);
         s.names = names.to_vec();
         s.kinds = kinds.to_vec();
+        lock(&sh.queue).width = names.len();
     }
 
     fn row(&self, row: &[f64]) {
-        let mut s = self.lock();
-        if !s.open(&self.shared) {
+        let sh = &self.inner.shared;
+        let mut q = lock(&sh.queue);
+        if !q.started {
+            q.started = true;
+            if q.width == 0 {
+                q.width = row.len();
+            }
+            drop(q);
+            let writer = self.start_writer();
+            q = lock(&sh.queue);
+            q.writer = writer;
+        }
+        if row.len() != q.width || !q.writer {
+            // A row of another width than the columns (not from this crate's callers), or
+            // no writer thread: written here, after the rows before it.
+            drop(q);
+            let mut s = lock(&sh.stream);
+            sh.drain(&mut s, true);
+            s.write_row(row);
             return;
         }
-        let mut line = std::mem::take(&mut s.line);
-        line.clear();
-        push_row(&mut line, row, &s.kinds);
-        let res = match s.out.as_mut() {
-            Some(w) => w.write_all(line.as_bytes()),
-            None => Ok(()),
-        };
-        s.line = line;
-        match res {
-            Ok(()) => {
-                s.rows += 1;
-                s.unflushed += 1;
-                if s.unflushed >= FLUSH_ROWS {
-                    s.flush();
-                }
-            }
-            Err(e) => s.fail(e),
+        while q.full.len() >= MAX_QUEUED && q.writer {
+            q = sh.space.wait(q).unwrap_or_else(|e| e.into_inner());
+        }
+        if q.filling.capacity() == 0 {
+            let cap = BATCH_ROWS * q.width;
+            q.filling.reserve_exact(cap);
+        }
+        q.filling.extend_from_slice(row);
+        if q.filling.len() >= BATCH_ROWS * q.width {
+            let next = q.free.pop().unwrap_or_default();
+            let full = std::mem::replace(&mut q.filling, next);
+            q.full.push_back(full);
+            drop(q);
+            sh.ready.notify_one();
         }
     }
 }
 
-impl Drop for Stream {
+impl Drop for Inner {
     fn drop(&mut self) {
-        self.unflushed = 1;
-        self.flush();
+        lock(&self.shared.queue).closing = true;
+        self.shared.ready.notify_all();
+        let writer = lock(&self.writer).take();
+        if let Some(h) = writer {
+            let _ = h.join();
+        }
+        // Without a writer thread (or after one that panicked) the rows left are written here.
+        let mut s = lock(&self.shared.stream);
+        self.shared.flush_all(&mut s);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::format_real;
+    use super::{ColumnKind, CsvStream, RowSink, Table};
+
+    fn sample_table(rows: usize) -> Table {
+        let names: Vec<String> = ["time", "x", "n", "b"].map(String::from).to_vec();
+        let kinds = vec![
+            ColumnKind::Real,
+            ColumnKind::Real,
+            ColumnKind::Integer,
+            ColumnKind::Boolean,
+        ];
+        let mut t = Table::with_kinds(names, kinds);
+        for k in 0..rows {
+            let x = (k as f64 * 0.37).sin() * 10f64.powi(k as i32 % 40 - 20);
+            t.push(vec![k as f64 * 0.01, x, (k % 7) as f64, (k % 2) as f64]);
+        }
+        t
+    }
+
+    #[test]
+    fn the_stream_writes_the_text_of_write_csv_whatever_the_batching() {
+        let dir = tempfile::tempdir().unwrap();
+        // Fewer rows than a batch, several batches, more than the queue holds at once.
+        for rows in [0, 1, 63, 64, 65, 257, 5000] {
+            let t = sample_table(rows);
+            let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+            t.write_csv(&a).unwrap();
+            let s = CsvStream::new(Some(&b));
+            s.begin(&t.names, &t.kinds);
+            for r in &t.rows {
+                s.row(r);
+            }
+            assert_eq!(s.finish(true).unwrap(), rows as u64);
+            assert_eq!(
+                std::fs::read(&a).unwrap(),
+                std::fs::read(&b).unwrap(),
+                "{rows} rows"
+            );
+        }
+    }
+
+    #[test]
+    fn flush_writes_every_row_so_far_and_drop_the_rest() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.csv");
+        let t = sample_table(300);
+        let s = CsvStream::new(Some(&p));
+        s.begin(&t.names, &t.kinds);
+        for r in &t.rows[..100] {
+            s.row(r);
+        }
+        // 100 rows: one batch handed over, 36 still being filled; all on disk after flush.
+        assert_eq!(s.flush(), 100);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text.lines().count(), 101);
+        // A clone is the same stream; the last one dropped writes what is left.
+        let c = s.clone();
+        for r in &t.rows[100..] {
+            c.row(r);
+        }
+        drop(s);
+        drop(c);
+        let mut expected = Vec::new();
+        t.write_csv_to(&mut expected).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), expected);
+    }
+
+    #[test]
+    fn rows_left_unflushed_reach_the_disk_within_the_flush_period() {
+        // A hung FMU: no further row comes, the writer thread flushes what it has.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("h.csv");
+        let t = sample_table(10);
+        let s = CsvStream::new(Some(&p));
+        s.begin(&t.names, &t.kinds);
+        for r in &t.rows {
+            s.row(r);
+        }
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        loop {
+            let n = std::fs::read_to_string(&p).map_or(0, |t| t.lines().count());
+            if n == 11 {
+                break;
+            }
+            assert!(std::time::Instant::now() < deadline, "{n} lines on disk");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert_eq!(s.rows(), 10);
+    }
+
+    #[test]
+    fn a_row_of_another_width_is_written_in_its_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("w.csv");
+        let s = CsvStream::new(Some(&p));
+        s.begin(
+            &["time".to_string(), "x".to_string()],
+            &[ColumnKind::Real; 2],
+        );
+        s.row(&[0.0, 1.0]);
+        s.row(&[0.5]);
+        s.row(&[1.0, 2.0]);
+        assert_eq!(s.finish(false).unwrap(), 3);
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "\"time\",\"x\"\n0.0,1.0\n0.5\n1.0,2.0\n"
+        );
+    }
+
+    #[test]
+    fn a_stream_without_rows_writes_no_file_unless_asked_for_the_header() {
+        let dir = tempfile::tempdir().unwrap();
+        let (p, q) = (dir.path().join("none.csv"), dir.path().join("head.csv"));
+        let names = ["time".to_string(), "x".to_string()];
+        let s = CsvStream::new(Some(&p));
+        s.begin(&names, &[ColumnKind::Real; 2]);
+        assert_eq!(s.finish(false).unwrap(), 0);
+        drop(s);
+        assert!(!p.exists());
+        let s = CsvStream::new(Some(&q));
+        s.begin(&names, &[ColumnKind::Real; 2]);
+        assert_eq!(s.finish(true).unwrap(), 0);
+        assert_eq!(std::fs::read_to_string(&q).unwrap(), "\"time\",\"x\"\n");
+    }
 
     #[test]
     fn reals_like_python_repr() {
