@@ -428,6 +428,13 @@ const CHECK_POINTS: f64 = 1e6;
 
 impl Reference {
     pub fn new(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError> {
+        let r = Self::unchecked(cfg, model)?;
+        r.check_flat_map()?;
+        Ok(r)
+    }
+
+    /// [`Self::new`] without the check that the flat map is defined along the trajectory.
+    fn unchecked(cfg: &ReferenceConfig, model: &QuadParams) -> Result<Self, ReferenceError> {
         cfg.validate()?;
         model
             .validate()
@@ -475,7 +482,7 @@ impl Reference {
         let rest = |pos: [f64; 3]| flat_sample(model, pos, [[0.0; 3]; 4], cfg.psi);
         let rest_start = rest(cfg.waypoints[0]);
         let rest_end = rest(cfg.waypoints[cfg.waypoints.len() - 1]);
-        let r = Self {
+        Ok(Self {
             cfg: cfg.clone(),
             model: *model,
             knots: design.basis.knots.clone(),
@@ -486,19 +493,30 @@ impl Reference {
             iterations: design.iterations,
             rest_start,
             rest_end,
-        };
-        r.check_flat_map()?;
-        Ok(r)
+        })
     }
 
-    /// The thrust direction must exist (`|a| > 0`) along the whole trajectory.
+    /// The thrust direction must exist (`|a| > 0`) along the whole trajectory: at every point
+    /// of a grid of at most [`CHECK_GRID`], the sample's thrust is above `1e-6 m g` and its
+    /// angles and their two derivatives are finite.
+    ///
+    /// Most points are passed by [`Self::flat_map_certified`], a cheap sufficient condition
+    /// (no `asin`, `atan2` or jet divisions; the full sample was about 1.5 ms of the set-up,
+    /// issue: performance, item 4); only a point it cannot certify is sampled and checked as
+    /// such. The verdict and the first failing point (and so the message) are those of
+    /// checking every sample.
     fn check_flat_map(&self) -> Result<(), ReferenceError> {
         let (t0, t1) = (self.t_start(), self.t_end());
         let n = ((t1 - t0) / CHECK_GRID).ceil().min(CHECK_POINTS) as usize;
+        let thrust_min = 1e-6 * self.model.m * self.model.g;
+        let psi_sc = self.cfg.psi.sin_cos();
         for i in 0..=n {
             let t = t0 + (t1 - t0) * i as f64 / n as f64;
+            if self.flat_map_certified(t, thrust_min, psi_sc) {
+                continue;
+            }
             let s = self.sample(t);
-            let ok = s.thrust > 1e-6 * self.model.m * self.model.g
+            let ok = s.thrust > thrust_min
                 && s.eta
                     .iter()
                     .chain(&s.eta_dot)
@@ -513,6 +531,59 @@ impl Reference {
             }
         }
         Ok(())
+    }
+
+    /// Whether the sample at `t` certainly passes the test of [`Self::check_flat_map`]
+    /// (`false`: unknown, sample it). A point strictly inside `(t_start, t_end)` passes when
+    /// the flat outputs' derivatives and the jets of `a = acc + g e3 - F_drag/m` are finite
+    /// with magnitudes at most `1e30`, `|a|` is at least `1e-3` and at least 1.000001 times
+    /// the thrust floor over `m`, and the roll argument of the flat map `|a_x s(psi) - a_y
+    /// c(psi)| / |a|` is at most 0.99. Then every quantity of [`flat_jets`] is finite (bounded
+    /// step by step: `|a|^-1 <= 1e3`, the jets of `zb = a / |a|` below `1e100` and `1e179`,
+    /// `asin` at `|u| <= 0.99` has slopes below 8 and 360, and `atan2`'s `x^2 + y^2 = 1 - u^2 >=
+    /// 0.0199`, so the angles' second derivatives stay below about `1e204`), and the thrust,
+    /// `m |a|`, is above the floor: the margins (1e-6 on the thrust, 0.01 on `u`) cover the
+    /// rounding of this approximate evaluation against the sample's.
+    /// `psi_sc`: the sine and cosine of the yaw.
+    fn flat_map_certified(&self, t: f64, thrust_min: f64, (sp, cp): (f64, f64)) -> bool {
+        if !(t > self.t_start() && t < self.t_end() && self.cfg.psi.is_finite()) {
+            return false;
+        }
+        let j = self.span_t0.partition_point(|&a| a <= t).saturating_sub(1);
+        let span = &self.spans[j];
+        let s = (t - span.t0) * span.inv_h;
+        let p = self.cfg.degree;
+        // Velocity to snap, `d[order - 1][axis]`.
+        let mut d = [[0.0; 3]; REST_ORDERS];
+        for (ax, dax) in span.d.iter().enumerate() {
+            for (r, out) in d.iter_mut().enumerate() {
+                let c = &dax[r + 1][..=p];
+                out[ax] = c[r + 1..].iter().rev().fold(0.0, |v, ck| v * s + ck);
+            }
+        }
+        const BIG: f64 = 1e30;
+        let small = |v: f64| v.abs() <= BIG;
+        if !d.iter().flatten().all(|&v| small(v)) {
+            return false;
+        }
+        let m = &self.model;
+        let k = 0.5 * m.rho * m.cd;
+        let a: [Jet; 3] = std::array::from_fn(|i| {
+            let gravity = if i == 2 { m.g } else { 0.0 };
+            let drag = Jet::new(d[0][i], d[1][i], d[2][i]).drag(k * m.area[i]);
+            Jet::new(d[1][i], d[2][i], d[3][i]) + Jet::constant(gravity) - drag * (1.0 / m.m)
+        });
+        if !a
+            .iter()
+            .all(|ai| small(ai.v) && small(ai.d) && small(ai.dd))
+        {
+            return false;
+        }
+        let norm = (a[0].v * a[0].v + a[1].v * a[1].v + a[2].v * a[2].v).sqrt();
+        if !(norm >= 1e-3 && norm * m.m > thrust_min * (1.0 + 1e-6)) {
+            return false;
+        }
+        (a[0].v * sp - a[1].v * cp).abs() <= 0.99 * norm
     }
 
     pub fn config(&self) -> &ReferenceConfig {
@@ -674,7 +745,7 @@ impl Reference {
 /// the flat map callable on given derivatives, as the joining reference needs it (§4.6).
 pub fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) -> RefSample {
     let [vel, acc, jerk, snap] = d;
-    let (t, phi, theta) = flat_jets(model, vel, acc, jerk, snap, psi, [0.0; 3]);
+    let (t, phi, theta) = flat_jets(model, vel, acc, jerk, snap, psi.sin_cos(), [0.0; 3]);
     RefSample {
         pos,
         vel,
@@ -702,7 +773,7 @@ pub struct FlatOutputs {
 /// The flat map (docs/design.md §4.3) of the derivatives `[vel, acc, jerk, snap]` at the constant
 /// yaw `psi`, with the thrust's rate (the jet's first derivative). No disturbance.
 pub fn flat_outputs(model: &QuadParams, d: &[[f64; 3]; 4], psi: f64) -> FlatOutputs {
-    let (t, phi, theta) = flat_jets(model, d[0], d[1], d[2], d[3], psi, [0.0; 3]);
+    let (t, phi, theta) = flat_jets(model, d[0], d[1], d[2], d[3], psi.sin_cos(), [0.0; 3]);
     FlatOutputs {
         thrust: t.v,
         thrust_dot: t.d,
@@ -713,14 +784,15 @@ pub fn flat_outputs(model: &QuadParams, d: &[[f64; 3]; 4], psi: f64) -> FlatOutp
 }
 
 /// The flat map of docs/design.md §4 on jets: `(T, phi, theta)` with their first two time derivatives,
-/// from the flat outputs' derivatives (velocity to snap) and a constant yaw and `d_hat`.
+/// from the flat outputs' derivatives (velocity to snap) and a constant yaw (its sine and cosine,
+/// so a caller mapping many points computes them once) and `d_hat`.
 fn flat_jets(
     model: &QuadParams,
     vel: [f64; 3],
     acc: [f64; 3],
     jerk: [f64; 3],
     snap: [f64; 3],
-    psi: f64,
+    (sp, cp): (f64, f64),
     d_hat: [f64; 3],
 ) -> (Jet, Jet, Jet) {
     // F_drag,i = -k A_i |v_i| v_i (docs/design.md §2), with v = vel (no wind); its jet uses acc and jerk.
@@ -733,7 +805,6 @@ fn flat_jets(
     });
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     let zb = a.map(|ai| ai / norm);
-    let (sp, cp) = psi.sin_cos();
     let phi = (zb[0] * sp - zb[1] * cp).asin();
     let theta = (zb[0] * cp + zb[1] * sp).atan2(zb[2]);
     (norm * model.m, phi, theta)

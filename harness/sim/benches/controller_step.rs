@@ -1,7 +1,8 @@
 //! Printed bench of the control step (issue item 11): the full two-layer step and each layer,
 //! median and p99 over the closed-loop scenarios, plus heap allocations per step.
 //!
-//! `cargo bench -p quad-controller --bench controller_step` (add `-- --quick` for one pass).
+//! `cargo bench -p quad-sim --bench controller_step` (add `-- --quick` for one pass,
+//! `-- --setup-only` for the set-up section alone).
 //! `min` is the fastest step: on a shared machine it is the best estimate of the uncontended cost.
 //! Timings come from closed-loop runs, so each step solves a realistic QP (an open-loop
 //! repetition of one state would time a single warm case). Targets (issue: performance): full
@@ -30,6 +31,10 @@ fn main() -> Result<(), String> {
     let passes = if quick { 1 } else { 3 };
     let model = QuadParams::default();
     setup_times(&model, if quick { 3 } else { 10 })?;
+    // `--setup-only`: the set-up section alone (for profiling it, e.g. under callgrind).
+    if std::env::args().any(|a| a == "--setup-only") {
+        return Ok(());
+    }
     for tuning in [Tuning::default_tuning(), Tuning::paper()] {
         let reference = Arc::new(
             reference_for(&tuning, &model, ReferenceConfig::default())
@@ -124,12 +129,16 @@ fn setup_times(model: &QuadParams, reps: usize) -> Result<(), String> {
         reference = Some(Arc::new(r));
     }
     let reference = reference.ok_or("no repetition")?;
+    // Median, max and min (the fastest: on a shared machine the best estimate of the
+    // uncontended cost).
     let med = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        (v[v.len() / 2], v[v.len() - 1])
+        (v[v.len() / 2], v[v.len() - 1], v[0])
     };
-    let (d50, dmax) = med(&mut design);
-    print!("set-up (default tuning): reference design median {d50:.2} ms max {dmax:.2} ms | build");
+    let (d50, dmax, dmin) = med(&mut design);
+    print!(
+        "set-up (default tuning): reference design median {d50:.2} ms max {dmax:.2} ms min {dmin:.2} ms | build"
+    );
     for kind in ControllerKind::ALL {
         let mut build = Vec::new();
         for _ in 0..reps {
@@ -139,8 +148,8 @@ fn setup_times(model: &QuadParams, reps: usize) -> Result<(), String> {
             build.push(t0.elapsed().as_secs_f64() * 1e3);
             drop(c);
         }
-        let (b50, _) = med(&mut build);
-        print!(" {} {b50:.2} ms", kind.name());
+        let (b50, _, bmin) = med(&mut build);
+        print!(" {} {b50:.2} ms (min {bmin:.2})", kind.name());
     }
     println!();
     Ok(())

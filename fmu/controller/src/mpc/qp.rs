@@ -294,11 +294,22 @@ pub(crate) struct QpStructure<'a> {
 
 /// One QP `min 1/2 z'Pz + q'z  s.t.  A z <= b`, with preallocated data buffers.
 pub(crate) struct Qp {
-    solver: DefaultSolver<f64>,
+    /// Clarabel on this QP. With a fast path it is built on the first fallback (`None` until
+    /// then): its set-up (ordering, symbolic factorisation, a first solve) was about two thirds
+    /// of building a controller (issue: performance, item 4), for a solver that the `default`
+    /// and `paper` tunings never call in the paper scenarios (docs/design.md §12). Without a
+    /// fast path it is built here, since every step uses it.
+    solver: Option<Box<DefaultSolver<f64>>>,
+    settings: DefaultSettings<f64>,
     fast: Option<FastPath>,
-    /// What the QP was built from, for [`Qp::structure`] (the replay test, `mpc::record`).
+    /// What the QP was built from, for [`Qp::structure`] (the replay test, `mpc::record`) and
+    /// for building Clarabel later: its construction data (`p_pattern`'s values, `q0`, `b0`),
+    /// so a solver built on the first fallback is the one built here would have been (its
+    /// equilibration is computed from them) and solves bit for bit as it would.
     p_pattern: CscMatrix<f64>,
     a: CscMatrix<f64>,
+    q0: Vec<f64>,
+    b0: Vec<f64>,
     max_iter: u32,
     /// Values of `P` in the fixed pattern, `q` and `b`: written by the layer, pushed by `solve`.
     pub p: Vec<f64>,
@@ -306,6 +317,34 @@ pub(crate) struct Qp {
     pub b: Vec<f64>,
     /// Solution of the last successful solve.
     pub x: Vec<f64>,
+}
+
+/// Clarabel on the construction data. With `first_solve`, after one solve of them: Clarabel
+/// builds its internal timer tree on the first call, so this keeps that allocation out of later
+/// solves (for the Clarabel-only path: out of the control steps; the data are unchanged by it).
+/// A solver built on a first fallback skips it: that step allocates anyway, and the solves
+/// after it are bit for bit those of a solver that had it (tested below), so the fallback pays
+/// only the set-up.
+fn clarabel(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    settings: &DefaultSettings<f64>,
+    first_solve: bool,
+) -> Result<Box<DefaultSolver<f64>>, String> {
+    let cones = [NonnegativeConeT(b.len())];
+    let mut solver =
+        DefaultSolver::new(p, q, a, b, &cones, settings.clone()).map_err(|e| e.to_string())?;
+    if !solver.is_data_update_allowed() {
+        return Err(
+            "Clarabel refuses in-place data updates (presolve or dropped zeros)".to_string(),
+        );
+    }
+    if first_solve {
+        solver.solve();
+    }
+    Ok(Box::new(solver))
 }
 
 impl Qp {
@@ -332,40 +371,43 @@ impl Qp {
         fast: Option<(usize, &[FastRow])>,
         settings: DefaultSettings<f64>,
     ) -> Result<Self, ControllerError> {
+        let err = |msg: String| ControllerError::Solver { layer, msg };
         let max_iter = settings.max_iter;
         let n = q.len();
         let m = b.len();
+        // What Clarabel's constructor checks (dimensions, settings, in-place updates allowed),
+        // here, so a QP whose Clarabel is built later fails at construction as before.
+        if p.m != n || p.n != n || a.n != n || a.m != m {
+            return Err(err(format!(
+                "P is {} x {}, A {} x {}, for {n} variables and {m} rows",
+                p.m, p.n, a.m, a.n
+            )));
+        }
+        clarabel::solver::traits::Settings::validate(&settings).map_err(|e| err(e.to_string()))?;
+        if settings.presolve_enable || settings.input_sparse_dropzeros {
+            return Err(err(
+                "Clarabel refuses in-place data updates (presolve or dropped zeros)".into(),
+            ));
+        }
         let fast = fast
             .map(|(nf, rows)| FastPath::new(nf, rows, &p, &q, &a))
             .transpose()
-            .map_err(|msg| ControllerError::Solver {
-                layer,
-                msg: format!("fast path: {msg}"),
-            })?;
-        let cones = [NonnegativeConeT(m)];
-        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).map_err(|e| {
-            ControllerError::Solver {
-                layer,
-                msg: e.to_string(),
-            }
-        })?;
-        if !solver.is_data_update_allowed() {
-            return Err(ControllerError::Solver {
-                layer,
-                msg: "Clarabel refuses in-place data updates (presolve or dropped zeros)".into(),
-            });
-        }
-        // One solve at construction: Clarabel builds its internal timer tree on the first call,
-        // so this keeps that allocation out of the control steps. The data are unchanged by it.
-        let mut solver = solver;
-        solver.solve();
+            .map_err(|msg| err(format!("fast path: {msg}")))?;
+        let solver = if fast.is_none() {
+            Some(clarabel(&p, &q, &a, &b, &settings, true).map_err(err)?)
+        } else {
+            None
+        };
         Ok(Self {
             solver,
+            settings,
             fast,
-            p_pattern: p.clone(),
-            a: a.clone(),
-            max_iter,
             p: p.nzval.clone(),
+            p_pattern: p,
+            a,
+            q0: q.clone(),
+            b0: b.clone(),
+            max_iter,
             q,
             b,
             x: vec![0.0; n],
@@ -405,31 +447,54 @@ impl Qp {
             };
         }
         let fallbacks = u32::from(self.fast.is_some());
-        let ok = (!update_p || self.solver.update_P(&self.p).is_ok())
-            && self.solver.update_q(&self.q).is_ok()
-            && self.solver.update_b(&self.b).is_ok();
-        let mut status = SolveStatus::Failed;
-        let mut iterations = 0;
-        if ok {
-            self.solver.solve();
-            let sol = &self.solver.solution;
-            iterations = sol.iterations;
-            let finite = sol.x.iter().all(|v| v.is_finite());
-            status = match sol.status {
-                ClStatus::Solved if finite => SolveStatus::Solved,
-                ClStatus::AlmostSolved if finite => SolveStatus::AlmostSolved,
-                _ => SolveStatus::Failed,
-            };
-            if status != SolveStatus::Failed {
-                self.x.copy_from_slice(&sol.x);
-            }
-        }
+        let (iterations, status) = self.clarabel_solve(update_p);
         LayerStats {
             solve_time: t0.elapsed().as_secs_f64(),
             iterations,
             status,
             fallbacks,
         }
+    }
+
+    /// Clarabel on the current data (the fallback, or the only solver): builds it first if
+    /// this is the first fallback, from the construction data, then updates it as the solver
+    /// built at construction would have been (it had received no update before either: data
+    /// are pushed only here). On success the solution is in `x`. A first fallback costs
+    /// Clarabel's set-up on top of the solve (measured: about 0.2 ms for a torque-sized QP,
+    /// 1-2 ms for the attitude QP's size), and allocates.
+    fn clarabel_solve(&mut self, update_p: bool) -> (u32, SolveStatus) {
+        if self.solver.is_none() {
+            self.solver = clarabel(
+                &self.p_pattern,
+                &self.q0,
+                &self.a,
+                &self.b0,
+                &self.settings,
+                false,
+            )
+            .ok();
+        }
+        let Some(solver) = self.solver.as_mut() else {
+            return (0, SolveStatus::Failed);
+        };
+        let ok = (!update_p || solver.update_P(&self.p).is_ok())
+            && solver.update_q(&self.q).is_ok()
+            && solver.update_b(&self.b).is_ok();
+        if !ok {
+            return (0, SolveStatus::Failed);
+        }
+        solver.solve();
+        let sol = &solver.solution;
+        let finite = sol.x.iter().all(|v| v.is_finite());
+        let status = match sol.status {
+            ClStatus::Solved if finite => SolveStatus::Solved,
+            ClStatus::AlmostSolved if finite => SolveStatus::AlmostSolved,
+            _ => SolveStatus::Failed,
+        };
+        if status != SolveStatus::Failed {
+            self.x.copy_from_slice(&sol.x);
+        }
+        (sol.iterations, status)
     }
 
     /// What [`Qp::new`] took, for rebuilding this QP elsewhere (`mpc::record`).
@@ -464,5 +529,150 @@ impl Qp {
         if let Some(f) = &mut self.fast {
             f.load(s);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random strictly convex QP with `n` variables and `rows` two-sided rows (`A z <= b` as
+    /// `2 rows` one-sided rows: row `2 r` the upper bound, `2 r + 1` its negative), dense `P`.
+    fn problem(
+        n: usize,
+        rows: usize,
+        seed: &mut u64,
+    ) -> (CscMatrix<f64>, Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+        let p = dense_upper(n, random_upper(n, seed));
+        let mut dense = vec![0.0; 2 * rows * n];
+        for r in 0..rows {
+            // Box rows first, then rate-like rows on neighbouring variables (the MPC layers'
+            // `A`: two nonzeros a row), with random coefficients.
+            let k = (r - n.min(r)) % (n - 1);
+            for j in 0..n {
+                let v = if r < n {
+                    f64::from(u8::from(j == r))
+                } else if j == k || j == k + 1 {
+                    uniform(seed)
+                } else {
+                    0.0
+                };
+                dense[2 * r * n + j] = v;
+                dense[(2 * r + 1) * n + j] = -v;
+            }
+        }
+        let a = csc_from_dense(2 * rows, n, &dense);
+        (p, random_q(n, seed), a, random_b(rows, seed))
+    }
+
+    /// A uniform draw in `[-1, 1)` (a 64-bit LCG: the test needs no random crate).
+    fn uniform(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    /// The upper triangle of `M M' + n I` in the `dense_upper` layout.
+    fn random_upper(n: usize, seed: &mut u64) -> Vec<f64> {
+        let m: Vec<f64> = (0..n * n).map(|_| uniform(seed)).collect();
+        let mut v = vec![0.0; n * (n + 1) / 2];
+        for j in 0..n {
+            for i in 0..=j {
+                let d: f64 = (0..n).map(|k| m[i * n + k] * m[j * n + k]).sum();
+                v[upper_index(i, j)] = d + if i == j { n as f64 } else { 0.0 };
+            }
+        }
+        v
+    }
+
+    fn random_q(n: usize, seed: &mut u64) -> Vec<f64> {
+        (0..n).map(|_| 5.0 * uniform(seed)).collect()
+    }
+
+    /// Bounds `l <= a'z <= u` with `l < 0 < u`, so `z = 0` is feasible.
+    fn random_b(rows: usize, seed: &mut u64) -> Vec<f64> {
+        (0..2 * rows)
+            .map(|_| 0.1 + 0.5 * (1.0 + uniform(seed)))
+            .collect()
+    }
+
+    /// A Clarabel built on the first fallback solves bit for bit as the one the QP used to
+    /// build at construction (and still builds without a fast path) would have: same status,
+    /// iterations and solution, through updates of `P`, `q`, `b` and steps that keep `P`.
+    #[test]
+    fn clarabel_built_on_first_fallback_solves_as_one_built_at_construction() {
+        let mut seed = 7;
+        for (n, rows) in [(8, 24), (39, 120)] {
+            let (p, q, a, b) = problem(n, rows, &mut seed);
+            let fast_rows: Vec<FastRow> = (0..rows)
+                .map(|r| FastRow {
+                    upper: 2 * r,
+                    lower: Some(2 * r + 1),
+                    slack: None,
+                })
+                .collect();
+            let mut lazy = Qp::new(
+                "test",
+                p.clone(),
+                q.clone(),
+                a.clone(),
+                b.clone(),
+                100,
+                Some((n, fast_rows.as_slice())),
+            )
+            .expect("lazy QP");
+            assert!(lazy.solver.is_none(), "built before any fallback");
+            // The construction-time solver of before, updated and solved as it was.
+            let eager = Qp::new("test", p.clone(), q, a, b, 100, None).expect("eager QP");
+            let mut eager = eager.solver.expect("built at construction");
+            for step in 0..6 {
+                let update_p = step % 3 != 2;
+                let (pv, qv, bv) = (
+                    random_upper(n, &mut seed),
+                    random_q(n, &mut seed),
+                    random_b(rows, &mut seed),
+                );
+                if update_p {
+                    lazy.p.copy_from_slice(&pv);
+                    assert!(eager.update_P(&pv).is_ok());
+                }
+                lazy.q.copy_from_slice(&qv);
+                lazy.b.copy_from_slice(&bv);
+                assert!(eager.update_q(&qv).is_ok() && eager.update_b(&bv).is_ok());
+                let t0 = Instant::now();
+                let (it, status) = lazy.clarabel_solve(update_p);
+                let took = t0.elapsed();
+                eager.solve();
+                if step == 0 {
+                    // What a first fallback takes, set-up and solve (printed with
+                    // `--nocapture`).
+                    eprintln!("n = {n}, {rows} two-sided rows: first fallback {took:?}");
+                }
+                assert_eq!(status, SolveStatus::Solved, "n = {n} step {step}");
+                assert_eq!(it, eager.solution.iterations, "n = {n} step {step}");
+                let same = lazy
+                    .x
+                    .iter()
+                    .zip(&eager.solution.x)
+                    .all(|(u, v)| u.to_bits() == v.to_bits());
+                assert!(same, "n = {n} step {step}: solutions differ");
+            }
+            assert!(lazy.solver.is_some());
+        }
+    }
+
+    /// A QP Clarabel cannot take is refused at construction, as when Clarabel was built there.
+    #[test]
+    fn bad_dimensions_fail_at_construction() {
+        let mut seed = 3;
+        let (p, q, a, mut b) = problem(4, 6, &mut seed);
+        b.pop();
+        let rows = [FastRow {
+            upper: 0,
+            lower: Some(1),
+            slack: None,
+        }];
+        assert!(Qp::new("test", p, q, a, b, 100, Some((4, &rows))).is_err());
     }
 }

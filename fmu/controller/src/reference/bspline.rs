@@ -1,6 +1,11 @@
 //! Clamped B-spline basis (Piegl & Tiller, "The NURBS Book", algorithms A2.1 and A2.3) and
 //! Gauss-Legendre rules, used offline to build the spline problem of docs/design.md §4.
 
+use super::MAX_DEGREE;
+
+/// Basis-function derivatives on one span: `[order][function]`, see [`Basis::ders_fixed`].
+pub type Ders = [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1];
+
 /// A clamped knot vector of degree `p` for `n` control points.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Basis {
@@ -53,13 +58,25 @@ impl Basis {
 
     /// Derivatives of order `0..=nd` of the `p + 1` basis functions non-zero on span `span`,
     /// at `t` (A2.3): `out[k][j] = N^(k)_{span-p+j}(t)`. Evaluating at a knot with the span on
-    /// either side of it gives the one-sided values.
+    /// either side of it gives the one-sided values. As [`Basis::ders_fixed`], in vectors.
     pub fn ders(&self, span: usize, t: f64, nd: usize) -> Vec<Vec<f64>> {
+        let d = self.ders_fixed(span, t, nd);
+        d[..=nd]
+            .iter()
+            .map(|row| row[..=self.degree].to_vec())
+            .collect()
+    }
+
+    /// [`Basis::ders`] in fixed-size arrays (rows `nd + 1..` and entries `p + 1..` zero), with
+    /// no heap allocation: the bound-aware design evaluates it at every point of its limit grid
+    /// (issue: performance, item 4). Needs `p, nd <= MAX_DEGREE` (the reference's
+    /// configuration checks the degree).
+    pub fn ders_fixed(&self, span: usize, t: f64, nd: usize) -> Ders {
         let p = self.degree;
         let u = &self.knots;
-        let mut ndu = vec![vec![0.0; p + 1]; p + 1];
-        let mut left = vec![0.0; p + 1];
-        let mut right = vec![0.0; p + 1];
+        let mut ndu = [[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1];
+        let mut left = [0.0; MAX_DEGREE + 1];
+        let mut right = [0.0; MAX_DEGREE + 1];
         ndu[0][0] = 1.0;
         for j in 1..=p {
             left[j] = t - u[span + 1 - j];
@@ -73,11 +90,11 @@ impl Basis {
             }
             ndu[j][j] = saved;
         }
-        let mut ders = vec![vec![0.0; p + 1]; nd + 1];
+        let mut ders = [[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1];
         for j in 0..=p {
             ders[0][j] = ndu[j][p];
         }
-        let mut a = [vec![0.0; p + 1], vec![0.0; p + 1]];
+        let mut a = [[0.0; MAX_DEGREE + 1]; 2];
         for r in 0..=p {
             let (mut s1, mut s2) = (0usize, 1usize);
             a[0][0] = 1.0;
@@ -109,12 +126,12 @@ impl Basis {
             }
         }
         let mut factor = p as f64;
-        for (k, row) in ders.iter_mut().enumerate().skip(1) {
+        for (k, row) in ders.iter_mut().enumerate().take(nd + 1).skip(1) {
             if k > p {
-                row.iter_mut().for_each(|v| *v = 0.0);
+                // Already zero: the derivatives above the degree vanish.
                 continue;
             }
-            row.iter_mut().for_each(|v| *v *= factor);
+            row[..=p].iter_mut().for_each(|v| *v *= factor);
             factor *= (p - k) as f64;
         }
         ders

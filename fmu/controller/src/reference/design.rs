@@ -76,7 +76,7 @@ fn snap_gram(basis: &Basis) -> DMatrix<f64> {
         let half = 0.5 * (b - a);
         for (xq, wq) in x.iter().zip(&w) {
             let t = a + half * (1.0 + xq);
-            let d = basis.ders(s, t, SNAP);
+            let d = basis.ders_fixed(s, t, SNAP);
             let first = s - p;
             for i in 0..=p {
                 for j in 0..=p {
@@ -118,12 +118,19 @@ fn equalities(basis: &Basis, cfg: &ReferenceConfig) -> (DMatrix<f64>, [DVector<f
     (a, b)
 }
 
-/// One point of the limit grid: derivative rows of orders `0..=5` mapped through `Z`, and the
-/// derivatives of `c0` per axis.
+/// One point of the limit grid: derivative rows of orders `0..=5` mapped through `Z` (row `r`
+/// at `dz[r * nz..(r + 1) * nz]`, one allocation a point), and the derivatives of `c0` per axis.
 struct GridPoint {
     t: f64,
-    dz: [Vec<f64>; CRACKLE + 1],
+    dz: Vec<f64>,
     d0: [[f64; CRACKLE + 1]; 3],
+}
+
+impl GridPoint {
+    /// Row of derivative `order`.
+    fn dz(&self, order: usize, nz: usize) -> &[f64] {
+        &self.dz[order * nz..(order + 1) * nz]
+    }
 }
 
 /// The reduced problem: `c_a = c0_a + Z y_a`, cost `sum_a y_a' H y_a + 2 g_a' y_a + const`.
@@ -262,9 +269,10 @@ const N_OUT: usize = 8;
 /// Inputs: velocity, acceleration, jerk, snap per axis (`x[3 (r - 1) + a]` for order `r`).
 const N_IN: usize = 12;
 
-fn flat_outputs(model: &QuadParams, psi: f64, x: &[f64; N_IN]) -> [f64; N_OUT] {
+/// `psi_sc`: the sine and cosine of the yaw.
+fn flat_outputs(model: &QuadParams, psi_sc: (f64, f64), x: &[f64; N_IN]) -> [f64; N_OUT] {
     let part = |r: usize| [x[3 * r], x[3 * r + 1], x[3 * r + 2]];
-    let (t, phi, theta) = flat_jets(model, part(0), part(1), part(2), part(3), psi, [0.0; 3]);
+    let (t, phi, theta) = flat_jets(model, part(0), part(1), part(2), part(3), psi_sc, [0.0; 3]);
     [phi.v, theta.v, phi.d, theta.d, phi.dd, theta.dd, t.v, t.d]
 }
 
@@ -432,12 +440,16 @@ fn solve_qp_dense(
 }
 
 /// The spline derivatives of orders 1..=4 (velocity to snap) at grid point `gp` for `y`.
-fn derivs(gp: &GridPoint, y: &[Vec<f64>; 3]) -> [f64; N_IN] {
+fn derivs(gp: &GridPoint, y: &[Vec<f64>; 3], nz: usize) -> [f64; N_IN] {
     let mut x = [0.0; N_IN];
     for r in 1..=SNAP {
         for ax in 0..3 {
-            x[3 * (r - 1) + ax] =
-                gp.d0[ax][r] + gp.dz[r].iter().zip(&y[ax]).map(|(d, v)| d * v).sum::<f64>();
+            x[3 * (r - 1) + ax] = gp.d0[ax][r]
+                + gp.dz(r, nz)
+                    .iter()
+                    .zip(&y[ax])
+                    .map(|(d, v)| d * v)
+                    .sum::<f64>();
         }
     }
     x
@@ -459,22 +471,33 @@ fn limited(
     let spans = basis.spans();
     let duration = basis.knots[basis.knots.len() - 1] - basis.knots[0];
     let step = LIMIT_GRID.max(duration / LIMIT_POINTS);
+    // Z row by row (row-major), so a grid point's rows read contiguous memory.
+    let zrows: Vec<f64> = (0..red.z.nrows())
+        .flat_map(|i| (0..nz).map(move |c| red.z[(i, c)]))
+        .collect();
     for s in spans {
         let (a, b) = (basis.knots[s], basis.knots[s + 1]);
         let pieces = ((b - a) / step).ceil().max(1.0) as usize;
         for i in 0..=pieces {
             let t = a + (b - a) * i as f64 / pieces as f64;
-            let d = basis.ders(s, t, CRACKLE);
+            let d = basis.ders_fixed(s, t, CRACKLE);
             let first = s - basis.degree;
-            let dz = std::array::from_fn(|r| {
-                (0..nz)
-                    .map(|c| {
-                        (0..=basis.degree)
-                            .map(|j| d[r][j] * red.z[(first + j, c)])
-                            .sum()
-                    })
-                    .collect()
-            });
+            // dz[r][c] = sum_j d[r][j] Z[first + j][c], summed over j in order as `Iterator::sum`
+            // does (it starts from -0.0, and -0.0 + x = x, so starting from the j = 0 product
+            // gives the same bits), for all c at once.
+            let mut dz = vec![0.0; (CRACKLE + 1) * nz];
+            for (r, out) in dz.chunks_exact_mut(nz).enumerate() {
+                let z0 = &zrows[first * nz..(first + 1) * nz];
+                for (o, z) in out.iter_mut().zip(z0) {
+                    *o = d[r][0] * z;
+                }
+                for j in 1..=basis.degree {
+                    let zj = &zrows[(first + j) * nz..(first + j + 1) * nz];
+                    for (o, z) in out.iter_mut().zip(zj) {
+                        *o += d[r][j] * z;
+                    }
+                }
+            }
             let d0 = std::array::from_fn(|ax| {
                 std::array::from_fn(|r| {
                     (0..=basis.degree)
@@ -486,6 +509,7 @@ fn limited(
         }
     }
     let bounds = bounds(lim, model);
+    let psi_sc = psi.sin_cos();
     let any_flat = bounds.iter().any(|b| matches!(b.kind, Kind::Flat { .. }));
     let names = || {
         let mut n: Vec<&str> = Vec::new();
@@ -501,30 +525,31 @@ fn limited(
     let mut active = vec![vec![false; bounds.len()]; grid.len()];
     let mut y = plain;
     let mut iterations = 0;
+    // The QP's rows, rebuilt each iteration in the same buffers, one row's workspace, and per
+    // grid point the derivatives and flat outputs at the current `y`.
+    let mut rows = Rows {
+        a: Vec::new(),
+        b: Vec::new(),
+    };
+    let mut row = vec![0.0; w];
+    let mut at: Vec<([f64; N_IN], [f64; N_OUT])> = Vec::with_capacity(grid.len());
     loop {
-        let mut rows = Rows {
-            a: Vec::new(),
-            b: Vec::new(),
-        };
-        // Worst relative excess over the whole grid, and where.
+        // First the values on the whole grid: the worst relative excess (and where) and the
+        // working set; the rows (and the flat Jacobians) only if another QP follows, which
+        // spares them on the last pass. The rows come out in the same order as when they
+        // were built in the same pass (grid point, then bound), from the same values.
+        at.clear();
         let mut worst = (0.0, 0usize, 0usize, 0.0);
         for (gi, gp) in grid.iter().enumerate() {
-            let x = derivs(gp, &y);
+            let x = derivs(gp, &y, nz);
             let f = if any_flat {
-                flat_outputs(model, psi, &x)
+                flat_outputs(model, psi_sc, &x)
             } else {
                 [0.0; N_OUT]
             };
-            let mut jac: Option<[[f64; N_IN]; N_OUT]> = None;
             for (bi, b) in bounds.iter().enumerate() {
-                let v = match b.kind {
-                    Kind::Linear { axis, order } => {
-                        gp.d0[axis][order] + dot(&gp.dz[order], &y[axis])
-                    }
-                    Kind::Flat { q } => f[q],
-                };
-                let sc = b.scale();
-                let excess = (v - b.hi).max(b.lo - v) / sc;
+                let v = value(b, gp, &f, &y, nz);
+                let excess = (v - b.hi).max(b.lo - v) / b.scale();
                 if excess > worst.0 {
                     worst = (excess, gi, bi, v);
                 }
@@ -532,21 +557,40 @@ fn limited(
                 if u > ACTIVE * (b.hi - b.centre) || u < ACTIVE * (b.lo - b.centre) {
                     active[gi][bi] = true;
                 }
-                if !active[gi][bi] {
-                    continue;
-                }
+            }
+            at.push((x, f));
+        }
+        if worst.0 <= LIMIT_RTOL {
+            return Ok((y, iterations));
+        }
+        if iterations == MAX_SCP {
+            let (excess, gi, bi, v) = worst;
+            let b = &bounds[bi];
+            return Err(ReferenceError::Infeasible(format!(
+                "the bound-aware spline still exceeds {} = [{}, {}] at t = {} s ({v}, {excess:.2e} \
+                 of the bound) after {iterations} QPs",
+                b.name, b.lo, b.hi, grid[gi].t
+            )));
+        }
+        rows.a.clear();
+        rows.b.clear();
+        for ((gp, (x, f)), act) in grid.iter().zip(&at).zip(&active) {
+            let mut jac: Option<[[f64; N_IN]; N_OUT]> = None;
+            for (b, _) in bounds.iter().zip(act).filter(|(_, a)| **a) {
+                let v = value(b, gp, f, &y, nz);
+                let sc = b.scale();
                 // value(y') ~ value(y) + row (y' - y), exact for the linear bounds.
-                let mut row = vec![0.0; w];
+                row.fill(0.0);
                 match b.kind {
                     Kind::Linear { axis, order } => {
-                        row[axis * nz..(axis + 1) * nz].copy_from_slice(&gp.dz[order]);
+                        row[axis * nz..(axis + 1) * nz].copy_from_slice(gp.dz(order, nz));
                     }
                     Kind::Flat { q } => {
-                        let jac = jac.get_or_insert_with(|| jacobian(model, psi, &x));
+                        let jac = jac.get_or_insert_with(|| jacobian(model, psi_sc, x));
                         for r in 1..=SNAP {
                             for ax in 0..3 {
                                 let j = jac[q][3 * (r - 1) + ax];
-                                for (c, d) in gp.dz[r].iter().enumerate() {
+                                for (c, d) in gp.dz(r, nz).iter().enumerate() {
                                     row[ax * nz + c] += j * d;
                                 }
                             }
@@ -562,22 +606,10 @@ fn limited(
                     rows.push(&row, (b.hi - base) / sc);
                 }
                 if b.lo.is_finite() {
-                    let neg: Vec<f64> = row.iter().map(|v| -v).collect();
-                    rows.push(&neg, (base - b.lo) / sc);
+                    rows.a.extend(row.iter().map(|v| -v));
+                    rows.b.push((base - b.lo) / sc);
                 }
             }
-        }
-        if worst.0 <= LIMIT_RTOL {
-            return Ok((y, iterations));
-        }
-        if iterations == MAX_SCP {
-            let (excess, gi, bi, v) = worst;
-            let b = &bounds[bi];
-            return Err(ReferenceError::Infeasible(format!(
-                "the bound-aware spline still exceeds {} = [{}, {}] at t = {} s ({v}, {excess:.2e} \
-                 of the bound) after {iterations} QPs",
-                b.name, b.lo, b.hi, grid[gi].t
-            )));
         }
         let sol = solve_qp(red, &rows).map_err(|status| {
             let why = match status {
@@ -599,13 +631,21 @@ fn limited(
     }
 }
 
+/// The value bound `b` acts on at grid point `gp` for `y`, given the flat outputs `f` there.
+fn value(b: &Bound, gp: &GridPoint, f: &[f64; N_OUT], y: &[Vec<f64>; 3], nz: usize) -> f64 {
+    match b.kind {
+        Kind::Linear { axis, order } => gp.d0[axis][order] + dot(gp.dz(order, nz), &y[axis]),
+        Kind::Flat { q } => f[q],
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
 /// `d flat_outputs / d x` by central differences (the exact fixed point of the linearisation
 /// does not depend on the Jacobian's accuracy, only its convergence does).
-fn jacobian(model: &QuadParams, psi: f64, x: &[f64; N_IN]) -> [[f64; N_IN]; N_OUT] {
+fn jacobian(model: &QuadParams, psi_sc: (f64, f64), x: &[f64; N_IN]) -> [[f64; N_IN]; N_OUT] {
     let mut j = [[0.0; N_IN]; N_OUT];
     for i in 0..N_IN {
         let h = 1e-6 * (1.0 + x[i].abs());
@@ -613,8 +653,8 @@ fn jacobian(model: &QuadParams, psi: f64, x: &[f64; N_IN]) -> [[f64; N_IN]; N_OU
         let mut xm = *x;
         xp[i] += h;
         xm[i] -= h;
-        let fp = flat_outputs(model, psi, &xp);
-        let fm = flat_outputs(model, psi, &xm);
+        let fp = flat_outputs(model, psi_sc, &xp);
+        let fm = flat_outputs(model, psi_sc, &xm);
         for q in 0..N_OUT {
             j[q][i] = (fp[q] - fm[q]) / (2.0 * h);
         }

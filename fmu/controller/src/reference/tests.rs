@@ -629,7 +629,7 @@ fn value_only_flat_map_equals_the_jets_bitwise() {
         let vel = [f(3, 4.0), f(4, 4.0), f(5, 2.0)];
         let psi = f(6, 3.0);
         let d_hat = [f(7, 0.5), f(8, 0.5), f(9, 0.5)];
-        let (t, phi, theta) = flat_jets(&model, vel, acc, [0.0; 3], [0.0; 3], psi, d_hat);
+        let (t, phi, theta) = flat_jets(&model, vel, acc, [0.0; 3], [0.0; 3], psi.sin_cos(), d_hat);
         let v = flat_thrust_angles(&model, acc, vel, psi, d_hat);
         assert_eq!(
             (t.v.to_bits(), phi.v.to_bits(), theta.v.to_bits()),
@@ -637,4 +637,131 @@ fn value_only_flat_map_equals_the_jets_bitwise() {
             "case {k}"
         );
     }
+}
+
+/// What `check_flat_map` decided before its certificate (issue: performance, item 4): every
+/// sample of the grid checked. The first failing time and thrust, or `None`.
+fn first_flat_map_failure(r: &Reference) -> Option<(f64, f64)> {
+    let (t0, t1) = (r.t_start(), r.t_end());
+    let n = ((t1 - t0) / CHECK_GRID).ceil().min(CHECK_POINTS) as usize;
+    let floor = 1e-6 * r.model.m * r.model.g;
+    (0..=n).find_map(|i| {
+        let t = t0 + (t1 - t0) * i as f64 / n as f64;
+        let s = r.sample(t);
+        let ok = s.thrust > floor
+            && s.eta
+                .iter()
+                .chain(&s.eta_dot)
+                .chain(&s.eta_ddot)
+                .all(|v| v.is_finite());
+        (!ok).then_some((t, s.thrust))
+    })
+}
+
+/// The flat-map check with its certificate decides as checking every sample did, with the
+/// same first failing point; the certificate passes nearly every point of a normal reference,
+/// and only points whose sample passes.
+#[test]
+fn flat_map_certificate_decides_as_checking_every_sample() {
+    let m = model();
+    let mut cases: Vec<(String, ReferenceConfig, QuadParams)> = vec![
+        ("plain 20".into(), ReferenceConfig::default(), m),
+        (
+            "bound-aware".into(),
+            ReferenceConfig::for_tuning(&default_tuning_fit(), &m).expect("config"),
+            m,
+        ),
+        (
+            "yaw 2.5".into(),
+            ReferenceConfig {
+                psi: 2.5,
+                ..ReferenceConfig::default()
+            },
+            m,
+        ),
+        (
+            "no drag".into(),
+            ReferenceConfig::default(),
+            QuadParams { cd: 0.0, ..m },
+        ),
+    ];
+    // Dives whose downward acceleration passes g (the thrust turns through small values).
+    // A sideways dash tilts the thrust past the certificate's 0.99 (those points are sampled).
+    for (drop, dy) in [(5.0, 0.0), (3.0, 0.0), (3.0, 2.0), (0.0, 20.0), (2.0, 30.0)] {
+        cases.push((
+            format!("dive {drop} m, {dy} m sideways in 1 s"),
+            ReferenceConfig {
+                waypoints: vec![[0.0, 0.0, 5.0], [0.2 * dy, dy, 5.0 - drop]],
+                times: vec![0.0, 1.0],
+                n_ctrl: 14,
+                ..ReferenceConfig::default()
+            },
+            m,
+        ));
+    }
+    // Moves so large that the flat map's jets overflow (refused: their angles are not finite).
+    for dist in [1e100, 1e160] {
+        cases.push((
+            format!("move of {dist} m"),
+            ReferenceConfig {
+                waypoints: vec![[0.0, 0.0, 5.0], [dist, 0.0, 5.0]],
+                times: vec![0.0, 1.0],
+                n_ctrl: 14,
+                ..ReferenceConfig::default()
+            },
+            m,
+        ));
+    }
+    let (mut refused, mut certified, mut points) = (0, 0, 0);
+    for (name, cfg, model) in &cases {
+        let r = Reference::unchecked(cfg, model).expect(name);
+        let brute = first_flat_map_failure(&r);
+        let floor = 1e-6 * model.m * model.g;
+        let n = ((r.t_end() - r.t_start()) / 1e-4).ceil() as usize;
+        let certified_before = certified;
+        for i in 0..=n {
+            let t = r.t_start() + (r.t_end() - r.t_start()) * i as f64 / n as f64;
+            if r.flat_map_certified(t, floor, cfg.psi.sin_cos()) {
+                certified += 1;
+                let s = r.sample(t);
+                assert!(
+                    s.thrust > floor,
+                    "{name} t {t}: certified, thrust {}",
+                    s.thrust
+                );
+                assert!(
+                    s.eta
+                        .iter()
+                        .chain(&s.eta_dot)
+                        .chain(&s.eta_ddot)
+                        .all(|v| v.is_finite()),
+                    "{name} t {t}: certified, not finite"
+                );
+            }
+            if brute.is_none() {
+                points += 1;
+            }
+        }
+        if name.contains("30 m sideways") {
+            assert!(
+                certified - certified_before < n,
+                "{name}: the steep tilt is certified"
+            );
+        }
+        match (r.check_flat_map(), brute) {
+            (Ok(()), None) => {}
+            (Err(ReferenceError::Invalid(msg)), Some((t, thrust))) => {
+                refused += 1;
+                let want = format!("needs a thrust of {thrust} N at t = {t} s");
+                assert!(msg.contains(&want), "{name}: {msg} (every sample: {want})");
+            }
+            (got, want) => panic!("{name}: {got:?}, every sample: {want:?}"),
+        }
+    }
+    assert_eq!(refused, 2, "the two largest moves are refused");
+    // Nearly all points of the references that pass are certified (the rest are sampled).
+    assert!(
+        certified as f64 > 0.9 * points as f64,
+        "{certified} of {points} points certified"
+    );
 }
