@@ -52,6 +52,20 @@ pub struct AttitudeTuning {
     pub t_max: f64,
     /// Per-step change of `T` (N).
     pub dt_max: f64,
+    /// Angles as samples (docs/design.md §5.8): the planned `phi*, theta*` of step `s` are the
+    /// angles at `t_{k+s+1}` the torque layer is to reach, the prediction model applies their
+    /// mean over each step (the first step starting from the measured angles), and the thrust's
+    /// reference is the flat thrust at the middle of its step. `false` is the paper's form: each
+    /// planned angle held over its step, every reference taken at the step's start.
+    #[serde(default)]
+    pub sampled_angles: bool,
+    /// With sampled angles: how far (in steps) the torque layer's angle targets lead the plan's
+    /// correction, the planned angles minus the flat ones (docs/design.md §5.8). The flat part
+    /// is tracked at its own sample, with the flat rate and `tau'` as feedforward; the
+    /// correction has no such feedforward, and this lead stands in for it. 0 aims every sample
+    /// at the plan exactly.
+    #[serde(default)]
+    pub correction_lead: f64,
 }
 
 /// Lower layer (docs/design.md §6): state `[eta; eta_dot]`, input `tau'`.
@@ -135,6 +149,8 @@ impl Tuning {
                 t_min: table1::T_MIN,
                 t_max: table1::T_MAX,
                 dt_max: table1::DT_MAX,
+                sampled_angles: false,
+                correction_lead: 0.0,
             },
             torque: TorqueTuning {
                 np: table2::torque::NP,
@@ -245,6 +261,12 @@ impl Tuning {
             return Err(format!(
                 "thrust bounds [{}, {}] N must satisfy 0 <= T_min < T_max",
                 a.t_min, a.t_max
+            ));
+        }
+        if !(a.correction_lead.is_finite() && a.correction_lead >= 0.0) {
+            return Err(format!(
+                "correction lead {} steps must be finite and >= 0",
+                a.correction_lead
             ));
         }
         if !(self.slack_weight.is_finite() && self.slack_weight > 0.0) {

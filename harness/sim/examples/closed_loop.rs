@@ -84,6 +84,10 @@ struct Args {
     /// Torque-layer Qu factor applied on top of the tuning's.
     #[arg(long, hide = true)]
     tq_qu_factor: Option<f64>,
+    /// Sampled angles in the attitude layer with this correction lead (steps), docs/design.md
+    /// §5.8 (not in either tuning: measured, not landed).
+    #[arg(long, hide = true)]
+    sampled_angles: Option<f64>,
     /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.
     #[arg(long, hide = true)]
     plain_reference: bool,
@@ -176,6 +180,10 @@ fn real_main() -> Result<(), String> {
     }
     if let Some(d) = args.dtaup_deg {
         tuning.torque.dtaup_max = d * DEG;
+    }
+    if let Some(lead) = args.sampled_angles {
+        tuning.attitude.sampled_angles = true;
+        tuning.attitude.correction_lead = lead;
     }
     if let Some(f) = args.tq_qu_factor {
         tuning.torque.qu = tuning.torque.qu.map(|q| q * f);

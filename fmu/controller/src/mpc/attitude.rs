@@ -91,7 +91,13 @@ pub struct AttitudeMpc {
     qp: Qp,
     // Per-step work buffers, sized at construction (no allocation in `step`).
     uref: Vec<[f64; 3]>,
+    /// Input rows of step `s` (rows = inertial axes): how `z_s` enters `w_s`; with sampled
+    /// angles (docs/design.md §5.8) also `bc_next`, how `z_s` enters `w_{s+1}` (the angle
+    /// sample `s+1` is the end of step `s` and the start of step `s+1`; zero otherwise).
     bc: Vec<[[f64; 3]; 3]>,
+    bc_next: Vec<[[f64; 3]; 3]>,
+    /// Sampled angles: the flat roll and pitch at `t_{k+j}`, `j = 0..=Np`.
+    aref: Vec<[f64; 2]>,
     steps: Vec<[AxisStep; 3]>,
     wfree: Vec<[f64; 3]>,
     /// Free response minus reference, `s = 0..=Np` (index 0 unused).
@@ -206,6 +212,8 @@ impl AttitudeMpc {
             )?,
             uref: vec![[0.0; 3]; n],
             bc: vec![[[0.0; 3]; 3]; n],
+            bc_next: vec![[[0.0; 3]; 3]; n],
+            aref: vec![[0.0; 2]; n + 1],
             steps: vec![[AxisStep::default(); 3]; n],
             wfree: vec![[0.0; 3]; n],
             efree: vec![[0.0; 6]; n + 1],
@@ -226,7 +234,7 @@ impl AttitudeMpc {
         let x0 = [
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
-        me.prepare(x0, r0.eta[2], refs, [0.0; 3]);
+        me.prepare(x0, r0.eta, refs, [0.0; 3]);
         // The fast path: per (step, input) the box and the rate rows as two-sided rows.
         let fast_rows: Vec<FastRow> = (0..nz)
             .flat_map(|j| {
@@ -263,40 +271,97 @@ impl AttitudeMpc {
         &self.plan
     }
 
+    /// With sampled angles (docs/design.md §5.8): the flat roll and pitch at `t_{k+j}`,
+    /// `j = 0..=Np`, of the last step.
+    pub fn angle_reference(&self) -> &[[f64; 2]] {
+        &self.aref
+    }
+
     pub fn u_prev(&self) -> [f64; 3] {
         self.u_prev
     }
 
-    /// Writes `P`, `q`, `b` for the measured state `x0 = [xi; xi_dot]`, measured yaw, the
-    /// reference at `t_k + s dt`, `s = 0..=Np`, and the disturbance estimate.
-    fn prepare(&mut self, x0: [f64; 6], psi_meas: f64, refs: &[RefSample], d_hat: [f64; 3]) {
+    /// Writes `P`, `q`, `b` for the measured state `x0 = [xi; xi_dot]`, measured attitude
+    /// (the yaw always, roll and pitch with sampled angles), the reference at `t_k + s dt`,
+    /// `s = 0..=Np`, and the disturbance estimate.
+    fn prepare(&mut self, x0: [f64; 6], eta_meas: [f64; 3], refs: &[RefSample], d_hat: [f64; 3]) {
         let n = self.n;
         let dt = self.dt;
         let mass = self.model.m;
         let g = self.model.g;
+        let psi_meas = eta_meas[2];
         let psi0_ref = refs[0].eta[2];
+        let sampled = self.tun.sampled_angles;
+        if sampled {
+            // docs/design.md §5.8: the angle references are the flat angles at the samples.
+            for (j, r) in refs.iter().enumerate() {
+                let sc = (psi_meas + (r.eta[2] - psi0_ref)).sin_cos();
+                let (_, phi, theta) = flat_thrust_angles_sc(&self.model, r.acc, r.vel, sc, d_hat);
+                self.aref[j] = [phi, theta];
+            }
+        }
         // Linearisation points and discretisation along the horizon.
         for (s, r) in refs.iter().enumerate().take(n) {
             let psi = psi_meas + (r.eta[2] - psi0_ref);
             // Input reference through the flat map of a_ref - d_hat (docs/design.md §9: the target
             // correction is what makes the estimate useful); d_hat = 0 gives the flat input.
             let sc = psi.sin_cos();
-            let (t_ref, phi_ref, theta_ref) =
-                flat_thrust_angles_sc(&self.model, r.acc, r.vel, sc, d_hat);
-            let u = [t_ref, phi_ref, theta_ref];
+            let (u, lin) = if sampled {
+                // The thrust is held over the step: its reference is the flat thrust at the
+                // step's middle (the mean of the two ends' acceleration and velocity), not at its
+                // start, which lags the reference by half a step (docs/design.md §5.8). The
+                // angles move linearly from sample `s` to `s + 1`: the model applies their mean.
+                let rn = &refs[s + 1];
+                let acc = std::array::from_fn(|i| 0.5 * (r.acc[i] + rn.acc[i]));
+                let vel = std::array::from_fn(|i| 0.5 * (r.vel[i] + rn.vel[i]));
+                let (t_mid, _, _) = flat_thrust_angles_sc(&self.model, acc, vel, sc, d_hat);
+                let (a0, a1) = (self.aref[s], self.aref[s + 1]);
+                (
+                    [t_mid, a1[0], a1[1]],
+                    [t_mid, 0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])],
+                )
+            } else {
+                let (t_ref, phi_ref, theta_ref) =
+                    flat_thrust_angles_sc(&self.model, r.acc, r.vel, sc, d_hat);
+                let u = [t_ref, phi_ref, theta_ref];
+                (u, u)
+            };
             self.uref[s] = u;
-            let (bc, re3) = input_jacobian_sc(mass, u, sc);
+            let (bc, re3) = input_jacobian_sc(mass, lin, sc);
             self.bc[s] = bc;
             let slope = self.model.drag_jacobian(r.vel);
             let drag = self.model.drag_force(r.vel);
             for i in 0..3 {
                 let d_i = slope[i] / mass;
-                let f_i = t_ref / mass * re3[i] - if i == 2 { g } else { 0.0 }
+                let f_i = lin[0] / mass * re3[i] - if i == 2 { g } else { 0.0 }
                     + drag[i] / mass
                     + d_hat[i];
                 // w = B u + c with c = f - D v_j - B u_j: at u = u_ref, w = f - D v_j.
                 self.wfree[s][i] = f_i - d_i * r.vel[i];
                 self.steps[s][i] = AxisStep::zoh(d_i, dt);
+            }
+        }
+        if sampled {
+            // Step s applies the mean of the angle samples s and s + 1, i.e. of z_{s-1} and z_s
+            // (z_{-1}: the measured angles, fixed): half of each Jacobian column on either.
+            for s in 0..n {
+                for i in 0..3 {
+                    self.bc_next[s][i][0] = 0.0;
+                    for c in 1..3 {
+                        self.bc_next[s][i][c] = if s + 1 < n {
+                            0.5 * self.bc[s + 1][i][c]
+                        } else {
+                            0.0
+                        };
+                        self.bc[s][i][c] *= 0.5;
+                    }
+                }
+            }
+            // The measured angles' part of step 0's mean, off its linearisation point.
+            let a0 = self.aref[0];
+            for i in 0..3 {
+                self.wfree[0][i] += self.bc[0][i][1] * (eta_meas[0] - a0[0])
+                    + self.bc[0][i][2] * (eta_meas[1] - a0[1]);
             }
         }
         // Free response (z = 0, i.e. u = u_ref) and its tracking error.
@@ -396,6 +461,9 @@ impl AttitudeMpc {
                 let mut gq = qdu[c] * (dref - dref_next);
                 for ax in 0..3 {
                     gq += self.gw[ax][s] * self.bc[s][ax][c];
+                    if sampled && s + 1 < n {
+                        gq += self.gw[ax][s + 1] * self.bc_next[s][ax][c];
+                    }
                 }
                 self.qz[j] = gq;
                 let row = 4 * j;
@@ -421,7 +489,11 @@ impl AttitudeMpc {
         acc.fill(0.0);
         let hw = &self.hw[..];
         let bc = &self.bc[..];
+        let bn = &self.bc_next[..];
         let spread = &self.spread[..];
+        let sampled = self.tun.sampled_angles;
+        // H_w(i, j) for any i, j < n (stored for i <= j).
+        let hij = |i: usize, j: usize| hw[i.min(j) * n + i.max(j)];
         for r in 0..n {
             let br = bc[r];
             let sr = spread[r];
@@ -429,11 +501,32 @@ impl AttitudeMpc {
                 let h = hw[r * n + q];
                 let bq = bc[q];
                 let mut blk = [[0.0; 3]; 3];
-                for ax in 0..3 {
-                    let hr = [h[ax] * br[ax][0], h[ax] * br[ax][1], h[ax] * br[ax][2]];
-                    for (row, &hc) in blk.iter_mut().zip(&hr) {
-                        for (v, &b) in row.iter_mut().zip(&bq[ax]) {
-                            *v += hc * b;
+                if sampled {
+                    // z_r enters w_r (bc) and w_{r+1} (bc_next), and so does z_q: four H_w terms.
+                    let zero = [0.0; 3];
+                    let h01 = if q + 1 < n { hij(r, q + 1) } else { zero };
+                    let h10 = if r + 1 < n { hij(r + 1, q) } else { zero };
+                    let h11 = if q + 1 < n { hij(r + 1, q + 1) } else { zero };
+                    let (bnr, bnq) = (bn[r], bn[q]);
+                    for ax in 0..3 {
+                        let x: [f64; 3] =
+                            std::array::from_fn(|c| h[ax] * bq[ax][c] + h01[ax] * bnq[ax][c]);
+                        let y: [f64; 3] =
+                            std::array::from_fn(|c| h10[ax] * bq[ax][c] + h11[ax] * bnq[ax][c]);
+                        for (c1, row) in blk.iter_mut().enumerate() {
+                            let (a, b) = (br[ax][c1], bnr[ax][c1]);
+                            for (c2, v) in row.iter_mut().enumerate() {
+                                *v += a * x[c2] + b * y[c2];
+                            }
+                        }
+                    }
+                } else {
+                    for ax in 0..3 {
+                        let hr = [h[ax] * br[ax][0], h[ax] * br[ax][1], h[ax] * br[ax][2]];
+                        for (row, &hc) in blk.iter_mut().zip(&hr) {
+                            for (v, &b) in row.iter_mut().zip(&bq[ax]) {
+                                *v += hc * b;
+                            }
                         }
                     }
                 }
@@ -478,11 +571,11 @@ impl AttitudeMpc {
     pub fn step(
         &mut self,
         x0: [f64; 6],
-        psi_meas: f64,
+        eta_meas: [f64; 3],
         refs: &[RefSample],
         d_hat: [f64; 3],
     ) -> LayerStats {
-        self.prepare(x0, psi_meas, refs, d_hat);
+        self.prepare(x0, eta_meas, refs, d_hat);
         let stats = self.qp.solve(true);
         if stats.status == SolveStatus::Failed {
             self.plan.copy_within(1.., 0);
@@ -714,11 +807,23 @@ mod tests {
     /// `J = z'Hz + 2 g'z + c`), for a few input deviations `z`, off the reference.
     #[test]
     fn condensed_cost_matches_simulation() {
+        condensed_cost_matches_simulation_with(false);
+    }
+
+    /// The same with sampled angles (docs/design.md §5.8): step `s` applies `z_s` through `bc`
+    /// and `z_{s-1}` through `bc_next`.
+    #[test]
+    fn condensed_cost_matches_simulation_with_sampled_angles() {
+        condensed_cost_matches_simulation_with(true);
+    }
+
+    fn condensed_cost_matches_simulation_with(sampled: bool) {
         use crate::reference::{Reference, ReferenceConfig};
         let model = QuadParams::default();
         let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
         let mut tun = crate::tuning::Tuning::default_tuning().attitude;
         tun.qdu = [0.3, 0.2, 0.1];
+        tun.sampled_angles = sampled;
         let n = tun.np;
         let dt = 0.01;
         let t0 = 2.0;
@@ -737,7 +842,7 @@ mod tests {
             r0.vel[2],
         ];
         let d_hat = [0.05, -0.02, 0.01];
-        mpc.prepare(x0, 0.01, &refs, d_hat);
+        mpc.prepare(x0, [0.004, -0.003, 0.01], &refs, d_hat);
         let cost = |z: &[f64]| -> f64 {
             let mut x = x0;
             let mut j = 0.0;
@@ -753,7 +858,12 @@ mod tests {
                 }
                 for i in 0..3 {
                     let st = mpc.steps[s][i];
-                    let bz: f64 = (0..3).map(|c| mpc.bc[s][i][c] * z[3 * s + c]).sum();
+                    let mut bz: f64 = (0..3).map(|c| mpc.bc[s][i][c] * z[3 * s + c]).sum();
+                    if s > 0 {
+                        bz += (0..3)
+                            .map(|c| mpc.bc_next[s - 1][i][c] * z[3 * (s - 1) + c])
+                            .sum::<f64>();
+                    }
                     let w = mpc.wfree[s][i] + bz;
                     let (p, v) = (x[i], x[3 + i]);
                     x[i] = p + st.a01 * v + st.b0 * w;
@@ -799,6 +909,71 @@ mod tests {
         }
     }
 
+    /// Sampled angles (docs/design.md §5.8): the linear model's `w_s` is the nonlinear
+    /// acceleration at the step's thrust and the mean of its two angle samples (the first the
+    /// measured angles), to second order in the deviations.
+    #[test]
+    fn sampled_angles_apply_the_mean_of_two_samples() {
+        use crate::reference::{Reference, ReferenceConfig};
+        let model = QuadParams::default();
+        let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
+        let mut tun = crate::tuning::Tuning::default_tuning().attitude;
+        tun.sampled_angles = true;
+        let n = tun.np;
+        let dt = 0.01;
+        let refs: Vec<RefSample> = (0..=n)
+            .map(|s| reference.sample(3.0 + s as f64 * dt))
+            .collect();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
+        let r0 = &refs[0];
+        let x0 = [
+            r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
+        ];
+        let psi = 0.02;
+        mpc.prepare(x0, [0.0, 0.0, psi], &refs, [0.0; 3]);
+        // Measured angles a little off the flat ones (the check is to second order).
+        let eta = [mpc.aref[0][0] + 3e-4, mpc.aref[0][1] - 2e-4, psi];
+        mpc.prepare(x0, eta, &refs, [0.0; 3]);
+        let eps = 1e-4;
+        let z: Vec<[f64; 3]> = (0..n)
+            .map(|s| std::array::from_fn(|c| eps * ((3 * s + c) as f64 * 0.7).sin()))
+            .collect();
+        let psi0 = refs[0].eta[2];
+        for s in 0..n {
+            let u: [f64; 3] = std::array::from_fn(|c| mpc.uref[s][c] + z[s][c]);
+            let prev = if s == 0 {
+                [eta[0], eta[1]]
+            } else {
+                [
+                    mpc.uref[s - 1][1] + z[s - 1][1],
+                    mpc.uref[s - 1][2] + z[s - 1][2],
+                ]
+            };
+            let mean = [0.5 * (prev[0] + u[1]), 0.5 * (prev[1] + u[2])];
+            let psi_s = psi + refs[s].eta[2] - psi0;
+            let re3 = r_e3([mean[0], mean[1], psi_s]);
+            let r = &refs[s];
+            let slope = model.drag_jacobian(r.vel);
+            let drag = model.drag_force(r.vel);
+            for i in 0..3 {
+                let f = u[0] / model.m * re3[i] - if i == 2 { model.g } else { 0.0 }
+                    + drag[i] / model.m;
+                let mut w = mpc.wfree[s][i];
+                w += (0..3).map(|c| mpc.bc[s][i][c] * z[s][c]).sum::<f64>();
+                if s > 0 {
+                    w += (0..3)
+                        .map(|c| mpc.bc_next[s - 1][i][c] * z[s - 1][c])
+                        .sum::<f64>();
+                }
+                let lin = w + slope[i] / model.m * r.vel[i];
+                assert!(
+                    (lin - f).abs() < 1e-6,
+                    "step {s} axis {i}: linear {lin} vs nonlinear {f}"
+                );
+            }
+        }
+    }
+
     /// A failed solve (non-finite measurement) keeps the shifted previous plan, reports
     /// `Failed` and applies a finite input within the box and rate bounds.
     #[test]
@@ -818,7 +993,7 @@ mod tests {
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
         assert_ne!(
-            mpc.step(x0, 0.0, &refs, [0.0; 3]).status,
+            mpc.step(x0, [0.0; 3], &refs, [0.0; 3]).status,
             SolveStatus::Failed
         );
         let plan = mpc.plan().to_vec();
@@ -826,7 +1001,7 @@ mod tests {
         let mut bad = x0;
         bad[3] = f64::NAN;
         assert_eq!(
-            mpc.step(bad, 0.0, &refs, [0.0; 3]).status,
+            mpc.step(bad, [0.0; 3], &refs, [0.0; 3]).status,
             SolveStatus::Failed
         );
         let du = [tun.dt_max, tun.dangle_max, tun.dangle_max];

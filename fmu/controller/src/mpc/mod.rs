@@ -177,6 +177,12 @@ impl TwoLayerMpc {
         &self.track
     }
 
+    /// The attitude layer's plan of the last step, `[T, phi*, theta*]` at `s = 0..Np-1`
+    /// (studies: docs/design.md §5.6, nominal accuracy).
+    pub fn attitude_plan(&self) -> &[[f64; 3]] {
+        self.att.plan()
+    }
+
     /// What the joins did so far.
     pub fn join_stats(&self) -> JoinStats {
         self.stats
@@ -317,21 +323,31 @@ impl Controller for TwoLayerMpc {
         self.maybe_join(t, y, eta_dot, d_hat);
         self.track.sample_horizon(t, self.dt, &mut self.refs);
         let x0 = [y.pos[0], y.pos[1], y.pos[2], y.vel[0], y.vel[1], y.vel[2]];
-        let att_stats = self.att.step(x0, y.eta[2], &self.refs, d_hat);
+        let att_stats = self.att.step(x0, y.eta, &self.refs, d_hat);
         let u = self.att.plan()[0];
 
         let nt = self.tq.horizon();
         let mut tq_stats = [LayerStats::default(); 3];
         let mut taup = [0.0; 3];
         let psi_ref0 = self.refs[0].eta[2];
+        let sampled = self.tuning.attitude.sampled_angles;
+        let lead = self.tuning.attitude.correction_lead;
         for ax in 0..3 {
             for s in 1..=nt {
                 let r = &self.refs[s];
-                // "Same" alignment: eta(k+s) tracks the planned input s of the attitude layer.
-                self.eta_ref[s - 1] = if ax < 2 {
-                    self.att.plan()[s][1 + ax]
-                } else {
+                self.eta_ref[s - 1] = if ax >= 2 {
                     r.eta[2]
+                } else if sampled {
+                    // docs/design.md §5.8: the planned input s - 1 is the angle at t_{k+s}; its
+                    // correction (plan minus flat angle) is taken `correction_lead` steps ahead.
+                    let p = self.att.plan();
+                    let a = self.att.angle_reference();
+                    let now = p[s - 1][1 + ax] - a[s][ax];
+                    let next = p[s][1 + ax] - a[s + 1][ax];
+                    p[s - 1][1 + ax] + lead * (next - now)
+                } else {
+                    // "Same" alignment: eta(k+s) tracks the planned input s of the attitude layer.
+                    self.att.plan()[s][1 + ax]
                 };
                 self.rate_ref[s - 1] = r.eta_dot[ax];
             }
