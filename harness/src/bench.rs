@@ -21,7 +21,9 @@
 //!    the extraction cache and without it, set-up = instantiate to initialized, stepping);
 //! 5. **the plant alone, 20 000 steps + the CSV**: `harness simulate Quadcopter.fmu --stop-time
 //!    200 --output-interval 0.01 -o FILE` against `fmpy.simulate_fmu` + `write_csv` on the same
-//!    FMU (`scripts/bench_fmpy_loop.py simulate`), each timed as a whole process and inside.
+//!    FMU (`scripts/bench_fmpy_loop.py simulate`), each timed as a whole process and inside
+//!    (the harness inside as `harness simulate` runs: the CSV streamed while the FMU steps;
+//!    the CSV written alone from the same rows is shown for scale).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -31,8 +33,10 @@ use model_description::VarType;
 
 use crate::study::{self, RunSpec, StudyFmus};
 use fmi2_import::fmu::{Fmu, FmuError, Instance, OpenOptions};
-use fmi2_import::master::{Master, RunOptions};
+use fmi2_import::isolate::AnyFmu;
+use fmi2_import::master::{Master, Recording, RunOptions};
 use fmi2_import::system::{Literal, VarRef};
+use fmi2_import::table::CsvStream;
 
 const MEASUREMENT: [&str; 12] = [
     "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
@@ -390,7 +394,9 @@ pub struct ProcessFigures {
     pub in_do_step: Duration,
     /// `harness simulate` of the plant (process start to exit).
     pub simulate_wall: Result<Duration, String>,
-    /// The same inside this process: open, simulate, write the CSV.
+    /// The same inside this process: open, simulate with the CSV streamed (as `harness
+    /// simulate` does), and for scale the CSV alone (the same rows written in one go; not part
+    /// of the run's time).
     pub simulate_parts: [Duration; 3],
     /// fmpy: (whole process, inside Python: simulate_fmu, write_csv).
     pub fmpy: Result<FmpyTimes, String>,
@@ -534,27 +540,37 @@ pub fn run_process(
             Err(e) => sim_err = Some(e),
         }
         note(&format!("harness simulate, in process ({}/{n})", rep + 1));
+        // As `harness simulate` runs it: the rows streamed to the CSV as they come (formatted
+        // by the stream's writer thread while the FMU steps) and not kept.
+        let sim_opts = fmi2_import::simulate::SimulateOptions {
+            start: None,
+            stop: Some(SIM_STOP),
+            step: None,
+            output_interval: Some(SIM_STEP),
+            start_values: Vec::new(),
+            output_variables: Vec::new(),
+            input: None,
+        };
         let t0 = Instant::now();
         let fmu = Fmu::open(&opts.fmus.plant).map_err(|e| e.to_string())?;
         let t1 = Instant::now();
-        let sim = fmi2_import::simulate::simulate(
-            &fmu,
-            &fmi2_import::simulate::SimulateOptions {
-                start: None,
-                stop: Some(SIM_STOP),
-                step: None,
-                output_interval: Some(SIM_STEP),
-                start_values: Vec::new(),
-                output_variables: Vec::new(),
-                input: None,
-            },
-            None,
-        )
-        .map_err(|e| e.to_string())?;
+        let stream = CsvStream::new(Some(&csv));
+        let rec = Recording {
+            sink: Some(&stream),
+            drop_rows: true,
+            log: Default::default(),
+        };
+        fmi2_import::simulate::simulate_with(&AnyFmu::Local(fmu.clone()), &sim_opts, None, &rec)
+            .map_err(|e| e.to_string())?;
+        stream.finish(true)?;
         let t2 = Instant::now();
+        // The CSV alone, for scale: the same rows kept, then written in one go.
+        let sim =
+            fmi2_import::simulate::simulate(&fmu, &sim_opts, None).map_err(|e| e.to_string())?;
+        let t3 = Instant::now();
         sim.table.write_csv(&csv)?;
-        let p = [t1 - t0, t2 - t1, t2.elapsed()];
-        if parts.is_none_or(|b| p.iter().sum::<Duration>() < b.iter().sum()) {
+        let p = [t1 - t0, t2 - t1, t3.elapsed()];
+        if parts.is_none_or(|b| p[0] + p[1] < b[0] + b[1]) {
             parts = Some(p);
         }
 
@@ -647,12 +663,12 @@ pub fn report_process(f: &ProcessFigures) -> String {
         Ok(w) => {
             let [o, sim, csv] = f.simulate_parts;
             s.push_str(&format!(
-                "  harness simulate Quadcopter.fmu, {steps} steps + CSV: {:>8.1}  (in process: open {:.1}, simulate {:.1}, write CSV {:.1}; total {:.1})\n",
+                "  harness simulate Quadcopter.fmu, {steps} steps + CSV: {:>8.1}  (in process: open {:.1}, simulate with the CSV streamed {:.1}; total {:.1}; the CSV alone {:.1})\n",
                 ms(*w),
                 ms(o),
                 ms(sim),
-                ms(csv),
-                ms(o + sim + csv)
+                ms(o + sim),
+                ms(csv)
             ));
             match &f.fmpy {
                 Ok((whole, sim_f, csv_f)) => {
@@ -666,7 +682,7 @@ pub fn report_process(f: &ProcessFigures) -> String {
                     s.push_str(&format!(
                         "  => harness {:.1}x faster as whole processes, {:.1}x inside (target >= 20x)\n",
                         whole.as_secs_f64() / w.as_secs_f64(),
-                        (*sim_f + *csv_f).as_secs_f64() / (o + sim + csv).as_secs_f64()
+                        (*sim_f + *csv_f).as_secs_f64() / (o + sim).as_secs_f64()
                     ));
                 }
                 Err(e) => s.push_str(&format!("  fmpy: not measured: {e}\n")),

@@ -293,7 +293,8 @@ impl Model for Quadcopter {
                 self.s.internal_step
             )));
         }
-        let before = plant.clone();
+        // To go back to if the step is not taken (a mark: a clone would allocate per step).
+        let before = plant.mark();
         // A state that left the numbers is the flight diverging, not the FMU failing: the step
         // cannot be completed, the instance is sound (fmi2Discard, docs/fmi.md §8).
         let applied = plant
@@ -307,7 +308,7 @@ impl Model for Quadcopter {
         let bad_output = non_finite_output(&applied);
         let implausible = plant.state().check_plausible("plant state").err();
         if let Some(why) = implausible.map(|e| e.to_string()).or(bad_output) {
-            *plant = before;
+            plant.rewind(&before);
             return Err(StepError::Discard(format!("the plant diverged: {why}")));
         }
         self.applied = applied;

@@ -8,5 +8,5 @@
 pub mod plant;
 pub mod wind;
 
-pub use plant::{Applied, Plant, PlantError};
-pub use wind::{Wind, WindKind, WindModel};
+pub use plant::{Applied, Plant, PlantError, PlantMark};
+pub use wind::{Wind, WindKind, WindMark, WindModel};

@@ -126,6 +126,14 @@ impl quad_model::Fields for Applied {
     ];
 }
 
+/// The dynamic part of a [`Plant`] at some time ([`Plant::mark`]).
+#[derive(Clone, Debug)]
+pub struct PlantMark {
+    time: f64,
+    state: State,
+    wind: crate::wind::WindMark,
+}
+
 /// The truth plant: state, time and wind, advanced one communication step at a time.
 #[derive(Clone, Debug)]
 pub struct Plant {
@@ -231,13 +239,14 @@ impl Plant {
         let n = ((h / self.max_step - 1e-9).ceil() as u64).max(1);
         let dt = h / n as f64;
 
-        // Work on copies so an error leaves the plant (and the wind RNG) untouched.
-        let mut wind = self.wind.clone();
+        // The state on a copy and the wind marked, so an error leaves the plant (and the wind
+        // RNG) untouched; a mark, unlike a clone of the wind, allocates nothing.
+        let mark = self.wind.mark();
         let mut s = self.state;
         let mut wind0 = [0.0; 3];
         for i in 0..n {
             let t = self.time + i as f64 * dt;
-            let prof = wind.velocity_at(t);
+            let prof = self.wind.velocity_at(t);
             let w = std::array::from_fn(|j| prof[j] + wind_input[j]);
             if i == 0 {
                 wind0 = w;
@@ -245,10 +254,10 @@ impl Plant {
             s = rk4_step(&self.params, &s, &u, w, dt);
         }
         if s.check_finite("state").is_err() {
+            self.wind.rewind(&mark);
             return Err(PlantError::Diverged { time: self.time });
         }
         self.state = s;
-        self.wind = wind;
         self.time += h;
         Ok(Applied {
             thrust: u.thrust,
@@ -256,6 +265,23 @@ impl Plant {
             rotor_speeds: speeds,
             wind: wind0,
         })
+    }
+
+    /// Time, state and wind now, to go back to with [`Plant::rewind`] (a step that is not
+    /// kept); unlike a clone, allocates nothing with any wind model.
+    pub fn mark(&self) -> PlantMark {
+        PlantMark {
+            time: self.time,
+            state: self.state,
+            wind: self.wind.mark(),
+        }
+    }
+
+    /// Back to what [`Plant::mark`] of this plant took.
+    pub fn rewind(&mut self, mark: &PlantMark) {
+        self.time = mark.time;
+        self.state = mark.state;
+        self.wind.rewind(&mark.wind);
     }
 
     /// Everything dynamic: `[version, time, state (12), wind state length, wind state...]`

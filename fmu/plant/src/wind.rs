@@ -401,6 +401,10 @@ const TAG_GUST: f64 = 2.0;
 const TAG_DRYDEN: f64 = 3.0;
 const DRYDEN_STATE_LEN: usize = 1 + 2 + 2 + 5 + 4;
 
+/// The dynamic part of a [`Wind`] at some time ([`Wind::mark`]).
+#[derive(Clone, Debug)]
+pub struct WindMark(Option<(ChaCha8Rng, u64, [f64; 5])>);
+
 /// A wind model with its internal state (filter states and RNG for Dryden).
 #[derive(Clone, Debug)]
 pub struct Wind {
@@ -491,6 +495,26 @@ impl Wind {
                 }
                 dr.output()
             }
+        }
+    }
+
+    /// What a step may change (the Dryden sample index, filter states and random stream;
+    /// nothing for the other models), to go back to with [`Wind::rewind`] when the step is not
+    /// kept. A clone would do as well but allocates (the Dryden runtime is boxed), once per
+    /// communication step.
+    pub fn mark(&self) -> WindMark {
+        WindMark(match &self.rt {
+            Runtime::Dryden(d) => Some((d.rng.clone(), d.k, d.x)),
+            _ => None,
+        })
+    }
+
+    /// Back to what [`Wind::mark`] of this wind took.
+    pub fn rewind(&mut self, mark: &WindMark) {
+        if let (Runtime::Dryden(d), Some((rng, k, x))) = (&mut self.rt, &mark.0) {
+            d.rng = rng.clone();
+            d.k = *k;
+            d.x = *x;
         }
     }
 

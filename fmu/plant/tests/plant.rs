@@ -332,3 +332,39 @@ fn overflowing_state_is_an_error_and_leaves_the_plant_unchanged() {
     assert_eq!(plant.time(), 0.0);
     assert_eq!(plant.wind().save_state(), wind_before);
 }
+
+#[test]
+fn rewinding_to_a_mark_continues_bitwise_as_a_clone_would() {
+    let p = QuadParams::default();
+    let cmd = Wrench {
+        thrust: p.hover_thrust() * 1.01,
+        tau: [2e-4, -1e-4, 5e-5],
+    };
+    for wind in [
+        WindModel::None,
+        WindModel::paper_gust(),
+        WindModel::dryden_light(7),
+    ] {
+        let mut plant = Plant::new(p, State::default(), wind, DEFAULT_MAX_STEP).unwrap();
+        for _ in 0..30 {
+            plant.step(&cmd, [0.5, 0.0, 0.0], 0.01).unwrap();
+        }
+        let clone = plant.clone();
+        let mark = plant.mark();
+        // Steps that are not kept (the FMU discards an implausible one), then back.
+        for _ in 0..25 {
+            plant.step(&cmd, [0.5, 0.0, 0.0], 0.01).unwrap();
+        }
+        plant.rewind(&mark);
+        let mut reference = clone;
+        assert_eq!(plant.time(), reference.time());
+        assert_eq!(plant.wind().save_state(), reference.wind().save_state());
+        for _ in 0..40 {
+            let a = plant.step(&cmd, [0.5, 0.0, 0.0], 0.01).unwrap();
+            let b = reference.step(&cmd, [0.5, 0.0, 0.0], 0.01).unwrap();
+            assert_eq!(a, b);
+            let bits = |s: &State| s.to_array().map(f64::to_bits);
+            assert_eq!(bits(plant.state()), bits(reference.state()));
+        }
+    }
+}

@@ -161,17 +161,25 @@ fn push_real_relaid(out: &mut String, s: &str) {
         None => (s, 0),
     };
     let point = mant.find('.').unwrap_or(mant.len());
-    // The significant digits, and the decimal exponent `p` of the first one.
-    let mut digits = String::with_capacity(24);
+    // The significant digits (on the stack: at most 17 for an f64), and the decimal exponent
+    // `p` of the first one.
+    let mut buf = [0u8; 40];
+    let mut len = 0;
     let mut p = exp + point as i32 - 1;
-    for c in mant.chars().filter(char::is_ascii_digit) {
-        if digits.is_empty() && c == '0' {
+    for &c in mant.as_bytes().iter().filter(|c| c.is_ascii_digit()) {
+        if len == 0 && c == b'0' {
             p -= 1;
             continue;
         }
-        digits.push(c);
+        if len < buf.len() {
+            buf[len] = c;
+            len += 1;
+        }
     }
-    let digits = digits.trim_end_matches('0');
+    // ASCII digits only, so always valid UTF-8.
+    let digits = std::str::from_utf8(&buf[..len])
+        .unwrap_or("")
+        .trim_end_matches('0');
     if digits.is_empty() {
         out.push_str("0.0");
         return;
