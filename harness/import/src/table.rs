@@ -137,6 +137,13 @@ fn push_real(out: &mut String, buf: &mut ryu::Buffer, v: f64) {
         return;
     }
     let s = buf.format_finite(v);
+    // Between 1e-3 and 1e15 both layouts are positional whatever the rounding of the last
+    // digit, so the text needs no look; outside, it is looked at.
+    let a = v.abs();
+    if (1e-3..=1e15).contains(&a) {
+        out.push_str(s);
+        return;
+    }
     let b = s.as_bytes();
     let unsigned = b.strip_prefix(b"-").unwrap_or(b);
     if !b.contains(&b'e') && !unsigned.starts_with(b"0.0000") {
@@ -230,9 +237,9 @@ pub const FLUSH_ROWS: usize = 256;
 /// Rows older than this are flushed by the writer thread (a hung FMU leaves them on disk).
 pub const FLUSH_PERIOD: std::time::Duration = std::time::Duration::from_millis(100);
 /// Rows handed to the writer thread at a time.
-const BATCH_ROWS: usize = 64;
+const BATCH_ROWS: usize = 256;
 /// Batches waiting for the writer at most: beyond, [`RowSink::row`] waits (bounded memory).
-const MAX_QUEUED: usize = 8;
+const MAX_QUEUED: usize = 4;
 
 enum Target {
     File(PathBuf),
@@ -659,7 +666,7 @@ mod tests {
     fn the_stream_writes_the_text_of_write_csv_whatever_the_batching() {
         let dir = tempfile::tempdir().unwrap();
         // Fewer rows than a batch, several batches, more than the queue holds at once.
-        for rows in [0, 1, 63, 64, 65, 257, 5000] {
+        for rows in [0, 1, 255, 256, 257, 1025, 5000] {
             let t = sample_table(rows);
             let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
             t.write_csv(&a).unwrap();
@@ -681,19 +688,19 @@ mod tests {
     fn flush_writes_every_row_so_far_and_drop_the_rest() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("s.csv");
-        let t = sample_table(300);
+        let t = sample_table(700);
         let s = CsvStream::new(Some(&p));
         s.begin(&t.names, &t.kinds);
-        for r in &t.rows[..100] {
+        for r in &t.rows[..300] {
             s.row(r);
         }
-        // 100 rows: one batch handed over, 36 still being filled; all on disk after flush.
-        assert_eq!(s.flush(), 100);
+        // 300 rows: one batch handed over, 44 still being filled; all on disk after flush.
+        assert_eq!(s.flush(), 300);
         let text = std::fs::read_to_string(&p).unwrap();
-        assert_eq!(text.lines().count(), 101);
+        assert_eq!(text.lines().count(), 301);
         // A clone is the same stream; the last one dropped writes what is left.
         let c = s.clone();
-        for r in &t.rows[100..] {
+        for r in &t.rows[300..] {
             c.row(r);
         }
         drop(s);
