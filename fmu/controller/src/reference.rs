@@ -500,8 +500,8 @@ impl Reference {
     /// of a grid of at most [`CHECK_GRID`], the sample's thrust is above `1e-6 m g` and its
     /// angles and their two derivatives are finite.
     ///
-    /// Most points are passed by [`Self::flat_map_certified`], a cheap sufficient condition
-    /// (no `asin`, `atan2` or jet divisions; the full sample was about 1.5 ms of the set-up,
+    /// Most points are passed by [`Certifier::certified`], a cheap sufficient condition (no
+    /// `asin`, `atan2` or jet divisions; sampling every point was about 1.5 ms of the set-up,
     /// issue: performance, item 4); only a point it cannot certify is sampled and checked as
     /// such. The verdict and the first failing point (and so the message) are those of
     /// checking every sample.
@@ -509,10 +509,10 @@ impl Reference {
         let (t0, t1) = (self.t_start(), self.t_end());
         let n = ((t1 - t0) / CHECK_GRID).ceil().min(CHECK_POINTS) as usize;
         let thrust_min = 1e-6 * self.model.m * self.model.g;
-        let psi_sc = self.cfg.psi.sin_cos();
+        let mut cert = Certifier::new(self, thrust_min);
         for i in 0..=n {
             let t = t0 + (t1 - t0) * i as f64 / n as f64;
-            if self.flat_map_certified(t, thrust_min, psi_sc) {
+            if cert.certified(t) {
                 continue;
             }
             let s = self.sample(t);
@@ -531,59 +531,6 @@ impl Reference {
             }
         }
         Ok(())
-    }
-
-    /// Whether the sample at `t` certainly passes the test of [`Self::check_flat_map`]
-    /// (`false`: unknown, sample it). A point strictly inside `(t_start, t_end)` passes when
-    /// the flat outputs' derivatives and the jets of `a = acc + g e3 - F_drag/m` are finite
-    /// with magnitudes at most `1e30`, `|a|` is at least `1e-3` and at least 1.000001 times
-    /// the thrust floor over `m`, and the roll argument of the flat map `|a_x s(psi) - a_y
-    /// c(psi)| / |a|` is at most 0.99. Then every quantity of [`flat_jets`] is finite (bounded
-    /// step by step: `|a|^-1 <= 1e3`, the jets of `zb = a / |a|` below `1e100` and `1e179`,
-    /// `asin` at `|u| <= 0.99` has slopes below 8 and 360, and `atan2`'s `x^2 + y^2 = 1 - u^2 >=
-    /// 0.0199`, so the angles' second derivatives stay below about `1e204`), and the thrust,
-    /// `m |a|`, is above the floor: the margins (1e-6 on the thrust, 0.01 on `u`) cover the
-    /// rounding of this approximate evaluation against the sample's.
-    /// `psi_sc`: the sine and cosine of the yaw.
-    fn flat_map_certified(&self, t: f64, thrust_min: f64, (sp, cp): (f64, f64)) -> bool {
-        if !(t > self.t_start() && t < self.t_end() && self.cfg.psi.is_finite()) {
-            return false;
-        }
-        let j = self.span_t0.partition_point(|&a| a <= t).saturating_sub(1);
-        let span = &self.spans[j];
-        let s = (t - span.t0) * span.inv_h;
-        let p = self.cfg.degree;
-        // Velocity to snap, `d[order - 1][axis]`.
-        let mut d = [[0.0; 3]; REST_ORDERS];
-        for (ax, dax) in span.d.iter().enumerate() {
-            for (r, out) in d.iter_mut().enumerate() {
-                let c = &dax[r + 1][..=p];
-                out[ax] = c[r + 1..].iter().rev().fold(0.0, |v, ck| v * s + ck);
-            }
-        }
-        const BIG: f64 = 1e30;
-        let small = |v: f64| v.abs() <= BIG;
-        if !d.iter().flatten().all(|&v| small(v)) {
-            return false;
-        }
-        let m = &self.model;
-        let k = 0.5 * m.rho * m.cd;
-        let a: [Jet; 3] = std::array::from_fn(|i| {
-            let gravity = if i == 2 { m.g } else { 0.0 };
-            let drag = Jet::new(d[0][i], d[1][i], d[2][i]).drag(k * m.area[i]);
-            Jet::new(d[1][i], d[2][i], d[3][i]) + Jet::constant(gravity) - drag * (1.0 / m.m)
-        });
-        if !a
-            .iter()
-            .all(|ai| small(ai.v) && small(ai.d) && small(ai.dd))
-        {
-            return false;
-        }
-        let norm = (a[0].v * a[0].v + a[1].v * a[1].v + a[2].v * a[2].v).sqrt();
-        if !(norm >= 1e-3 && norm * m.m > thrust_min * (1.0 + 1e-6)) {
-            return false;
-        }
-        (a[0].v * sp - a[1].v * cp).abs() <= 0.99 * norm
     }
 
     pub fn config(&self) -> &ReferenceConfig {
@@ -741,6 +688,115 @@ impl Reference {
     }
 }
 
+/// The cheap sufficient condition of [`Reference::check_flat_map`], for times in increasing
+/// order (it follows the spans along).
+///
+/// A point strictly inside `(t_start, t_end)` passes when the velocity and acceleration there
+/// and bounds on the jerk and snap over its span (the sums of their polynomials' coefficient
+/// magnitudes, `s` being in `[0, 1]`) are finite and at most `1e29`, so are the resulting
+/// bounds on the jets of `a = acc + g e3 - F_drag/m`, `|a|` is at least `1e-3` and at least
+/// 1.000001 times the thrust floor over `m`, and the roll argument of the flat map `|a_x
+/// s(psi) - a_y c(psi)| / |a|` is at most 0.99. Then every quantity of [`flat_jets`] is finite:
+/// step by step, `|a|^-1 <= 1e3`, the jets of `zb = a / |a|` stay below `1e100` and `1e179`,
+/// `asin` at `|u| <= 0.99` has slopes below 8 and 360, and `atan2` sees `x^2 + y^2 = 1 -
+/// u^2`, at least 0.0199, so the angles' second derivatives stay below about `1e204`; and the
+/// thrust `m |a|` is above the floor. The margins (1e-6 on the thrust, 0.01 on `u`, the factor
+/// 10 on the jets) cover the rounding of this evaluation against the sample's.
+struct Certifier<'a> {
+    r: &'a Reference,
+    thrust_min: f64,
+    psi_sc: (f64, f64),
+    /// `k A_i / m` per axis: the drag law's coefficient over the mass.
+    drag: [f64; 3],
+    /// The span of the last time, and bounds on `|jerk|` and `|snap|` per axis over it
+    /// (`None`: a bound is not finite or too large; its points are sampled).
+    span: usize,
+    bounds: Option<[[f64; 3]; 2]>,
+}
+
+impl<'a> Certifier<'a> {
+    /// The jets must stay below this (the proof above assumes `1e30`, with a margin).
+    const BIG: f64 = 1e29;
+
+    fn new(r: &'a Reference, thrust_min: f64) -> Self {
+        let m = &r.model;
+        let k = 0.5 * m.rho * m.cd;
+        let mut c = Self {
+            r,
+            thrust_min,
+            psi_sc: r.cfg.psi.sin_cos(),
+            drag: std::array::from_fn(|i| k * m.area[i] / m.m),
+            span: 0,
+            bounds: None,
+        };
+        c.bounds = c.span_bounds(0);
+        c
+    }
+
+    /// Bounds on `|jerk|` and `|snap|` per axis over span `j`, with a margin of 0.1 % for
+    /// the rounding of the evaluation.
+    fn span_bounds(&self, j: usize) -> Option<[[f64; 3]; 2]> {
+        let p = self.r.cfg.degree;
+        let d = &self.r.spans.get(j)?.d;
+        let b: [[f64; 3]; 2] = std::array::from_fn(|o| {
+            std::array::from_fn(|ax| {
+                let r = 3 + o;
+                1.001 * d[ax][r][r..=p].iter().map(|c| c.abs()).sum::<f64>()
+            })
+        });
+        b.iter().flatten().all(|v| *v <= Self::BIG).then_some(b)
+    }
+
+    /// Whether the sample at `t` certainly passes (`false`: unknown, sample it). Times must
+    /// not decrease from one call to the next.
+    fn certified(&mut self, t: f64) -> bool {
+        let r = self.r;
+        if !(t > r.t_start() && t < r.t_end() && r.cfg.psi.is_finite()) {
+            return false;
+        }
+        // The span `sample` uses: the last one starting at or before `t`.
+        while self.span + 1 < r.span_t0.len() && r.span_t0[self.span + 1] <= t {
+            self.span += 1;
+            self.bounds = self.span_bounds(self.span);
+        }
+        let Some([jerk, snap]) = self.bounds else {
+            return false;
+        };
+        let span = &r.spans[self.span];
+        let s = (t - span.t0) * span.inv_h;
+        let p = r.cfg.degree;
+        let horner = |c: &[f64]| c.iter().rev().fold(0.0, |v, ck| v * s + ck);
+        let big = Self::BIG;
+        let m = &r.model;
+        let mut a = [0.0; 3];
+        for ax in 0..3 {
+            let vel = horner(&span.d[ax][1][1..=p]);
+            let acc = horner(&span.d[ax][2][2..=p]);
+            let (k, v) = (self.drag[ax], vel.abs());
+            let gravity = if ax == 2 { m.g } else { 0.0 };
+            a[ax] = acc + gravity + k * v * vel;
+            // Bounds on the derivatives of `a`: jerk - drag'/m and snap - drag''/m, with
+            // drag' = -2 k |v| acc and drag'' = -2 k (sign(v) acc^2 + |v| jerk).
+            let ad = jerk[ax] + 2.0 * k * v * acc.abs();
+            let add = snap[ax] + 2.0 * k * (acc * acc + v * jerk[ax]);
+            if !(vel.abs() <= big
+                && acc.abs() <= big
+                && a[ax].abs() <= big
+                && ad <= big
+                && add <= big)
+            {
+                return false;
+            }
+        }
+        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        if !(norm >= 1e-3 && norm * m.m > self.thrust_min * (1.0 + 1e-6)) {
+            return false;
+        }
+        let (sp, cp) = self.psi_sc;
+        (a[0] * sp - a[1] * cp).abs() <= 0.99 * norm
+    }
+}
+
 /// The flat sample from position and derivatives `[vel, acc, jerk, snap]` (docs/design.md §4.3):
 /// the flat map callable on given derivatives, as the joining reference needs it (§4.6).
 pub fn flat_sample(model: &QuadParams, pos: [f64; 3], d: [[f64; 3]; 4], psi: f64) -> RefSample {
@@ -792,8 +848,43 @@ fn flat_jets(
     acc: [f64; 3],
     jerk: [f64; 3],
     snap: [f64; 3],
+    psi_sc: (f64, f64),
+    d_hat: [f64; 3],
+) -> (Jet, Jet, Jet) {
+    flat_jets_with(model, vel, acc, jerk, snap, psi_sc, d_hat, &mut Libm)
+}
+
+/// The two transcendental values of the flat map, `asin` of the roll argument and `atan2` of
+/// the pitch's, as [`flat_jets_with`] takes them.
+pub(super) trait Angles {
+    fn asin(&mut self, u: f64) -> f64;
+    fn atan2(&mut self, y: f64, x: f64) -> f64;
+}
+
+/// The library's `asin` and `atan2`.
+struct Libm;
+
+impl Angles for Libm {
+    fn asin(&mut self, u: f64) -> f64 {
+        u.asin()
+    }
+    fn atan2(&mut self, y: f64, x: f64) -> f64 {
+        y.atan2(x)
+    }
+}
+
+/// [`flat_jets`] with `asin` and `atan2` given by `angles` (the bound-aware design remembers
+/// the values at its base point for the finite differences that leave them unchanged).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn flat_jets_with(
+    model: &QuadParams,
+    vel: [f64; 3],
+    acc: [f64; 3],
+    jerk: [f64; 3],
+    snap: [f64; 3],
     (sp, cp): (f64, f64),
     d_hat: [f64; 3],
+    angles: &mut impl Angles,
 ) -> (Jet, Jet, Jet) {
     // F_drag,i = -k A_i |v_i| v_i (docs/design.md §2), with v = vel (no wind); its jet uses acc and jerk.
     let k = 0.5 * model.rho * model.cd;
@@ -805,8 +896,8 @@ fn flat_jets(
     });
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
     let zb = a.map(|ai| ai / norm);
-    let phi = (zb[0] * sp - zb[1] * cp).asin();
-    let theta = (zb[0] * cp + zb[1] * sp).atan2(zb[2]);
+    let phi = (zb[0] * sp - zb[1] * cp).asin_by(|u| angles.asin(u));
+    let theta = (zb[0] * cp + zb[1] * sp).atan2_by(zb[2], |y, x| angles.atan2(y, x));
     (norm * model.m, phi, theta)
 }
 

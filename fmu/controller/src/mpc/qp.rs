@@ -295,10 +295,11 @@ pub(crate) struct QpStructure<'a> {
 /// One QP `min 1/2 z'Pz + q'z  s.t.  A z <= b`, with preallocated data buffers.
 pub(crate) struct Qp {
     /// Clarabel on this QP. With a fast path it is built on the first fallback (`None` until
-    /// then): its set-up (ordering, symbolic factorisation, a first solve) was about two thirds
-    /// of building a controller (issue: performance, item 4), for a solver that the `default`
-    /// and `paper` tunings never call in the paper scenarios (docs/design.md §12). Without a
-    /// fast path it is built here, since every step uses it.
+    /// then): the set-up of the four (ordering, symbolic factorisation, a first solve) was
+    /// 58 % of the instructions of building a two-layer controller (issue: performance, item
+    /// 4), for a solver that the `default` and `paper` tunings never call in the paper
+    /// scenarios (docs/design.md §12). Without a fast path it is built here, since every step
+    /// uses it.
     solver: Option<Box<DefaultSolver<f64>>>,
     settings: DefaultSettings<f64>,
     fast: Option<FastPath>,

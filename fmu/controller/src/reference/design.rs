@@ -19,7 +19,7 @@
 //!   growing working set); the result is checked on the whole grid.
 
 use super::bspline::{Basis, gauss_legendre};
-use super::{DerivativeLimits, ReferenceConfig, ReferenceError, flat_jets};
+use super::{Angles, DerivativeLimits, ReferenceConfig, ReferenceError, flat_jets_with};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use nalgebra::{DMatrix, DVector};
@@ -118,8 +118,8 @@ fn equalities(basis: &Basis, cfg: &ReferenceConfig) -> (DMatrix<f64>, [DVector<f
     (a, b)
 }
 
-/// One point of the limit grid: derivative rows of orders `0..=5` mapped through `Z` (row `r`
-/// at `dz[r * nz..(r + 1) * nz]`, one allocation a point), and the derivatives of `c0` per axis.
+/// One point of the limit grid: derivative rows of orders `1..=5` mapped through `Z` (row `r`
+/// at `dz[r * nz..(r + 1) * nz]`, one allocation a point; order 0 is left zero), and the derivatives of `c0` per axis.
 struct GridPoint {
     t: f64,
     dz: Vec<f64>,
@@ -269,11 +269,62 @@ const N_OUT: usize = 8;
 /// Inputs: velocity, acceleration, jerk, snap per axis (`x[3 (r - 1) + a]` for order `r`).
 const N_IN: usize = 12;
 
-/// `psi_sc`: the sine and cosine of the yaw.
-fn flat_outputs(model: &QuadParams, psi_sc: (f64, f64), x: &[f64; N_IN]) -> [f64; N_OUT] {
+/// `psi_sc`: the sine and cosine of the yaw; `angles`: see [`Memo`].
+fn flat_outputs(
+    model: &QuadParams,
+    psi_sc: (f64, f64),
+    x: &[f64; N_IN],
+    angles: &mut Memo,
+) -> [f64; N_OUT] {
     let part = |r: usize| [x[3 * r], x[3 * r + 1], x[3 * r + 2]];
-    let (t, phi, theta) = flat_jets(model, part(0), part(1), part(2), part(3), psi_sc, [0.0; 3]);
+    let (t, phi, theta) = flat_jets_with(
+        model,
+        part(0),
+        part(1),
+        part(2),
+        part(3),
+        psi_sc,
+        [0.0; 3],
+        angles,
+    );
     [phi.v, theta.v, phi.d, theta.d, phi.dd, theta.dd, t.v, t.d]
+}
+
+/// The flat map's `asin` and `atan2` values at the first arguments it was asked for (a grid
+/// point's flat outputs), returned again for the same arguments, bit for bit: half of the
+/// Jacobian's finite differences (those in jerk and snap) leave the angles' arguments
+/// unchanged, and `asin`/`atan2` were a sixth of the design (issue: performance, item 4).
+/// Other arguments go to the library, as in [`super::flat_jets`].
+#[derive(Clone, Copy, Default)]
+struct Memo {
+    asin: Option<(u64, f64)>,
+    atan2: Option<(u64, u64, f64)>,
+}
+
+impl Angles for Memo {
+    fn asin(&mut self, u: f64) -> f64 {
+        match self.asin {
+            Some((bits, v)) if bits == u.to_bits() => v,
+            Some(_) => u.asin(),
+            None => {
+                let v = u.asin();
+                self.asin = Some((u.to_bits(), v));
+                v
+            }
+        }
+    }
+
+    fn atan2(&mut self, y: f64, x: f64) -> f64 {
+        match self.atan2 {
+            Some((yb, xb, v)) if yb == y.to_bits() && xb == x.to_bits() => v,
+            Some(_) => y.atan2(x),
+            None => {
+                let v = y.atan2(x);
+                self.atan2 = Some((y.to_bits(), x.to_bits(), v));
+                v
+            }
+        }
+    }
 }
 
 /// Every bound `l` sets.
@@ -485,8 +536,9 @@ fn limited(
             // dz[r][c] = sum_j d[r][j] Z[first + j][c], summed over j in order as `Iterator::sum`
             // does (it starts from -0.0, and -0.0 + x = x, so starting from the j = 0 product
             // gives the same bits), for all c at once.
+            // Order 0 (the position) bounds nothing: its row stays zero.
             let mut dz = vec![0.0; (CRACKLE + 1) * nz];
-            for (r, out) in dz.chunks_exact_mut(nz).enumerate() {
+            for (r, out) in dz.chunks_exact_mut(nz).enumerate().skip(1) {
                 let z0 = &zrows[first * nz..(first + 1) * nz];
                 for (o, z) in out.iter_mut().zip(z0) {
                     *o = d[r][0] * z;
@@ -532,7 +584,7 @@ fn limited(
         b: Vec::new(),
     };
     let mut row = vec![0.0; w];
-    let mut at: Vec<([f64; N_IN], [f64; N_OUT])> = Vec::with_capacity(grid.len());
+    let mut at: Vec<([f64; N_IN], [f64; N_OUT], Memo)> = Vec::with_capacity(grid.len());
     loop {
         // First the values on the whole grid: the worst relative excess (and where) and the
         // working set; the rows (and the flat Jacobians) only if another QP follows, which
@@ -542,23 +594,31 @@ fn limited(
         let mut worst = (0.0, 0usize, 0usize, 0.0);
         for (gi, gp) in grid.iter().enumerate() {
             let x = derivs(gp, &y, nz);
+            let mut memo = Memo::default();
             let f = if any_flat {
-                flat_outputs(model, psi_sc, &x)
+                flat_outputs(model, psi_sc, &x, &mut memo)
             } else {
                 [0.0; N_OUT]
             };
             for (bi, b) in bounds.iter().enumerate() {
                 let v = value(b, gp, &f, &y, nz);
-                let excess = (v - b.hi).max(b.lo - v) / b.scale();
-                if excess > worst.0 {
-                    worst = (excess, gi, bi, v);
+                // The relative excess `outside / scale` only matters where it is positive
+                // (`worst` starts at 0 and only grows; a NaN never enters it): most points are
+                // inside their bounds, so the division is skipped there (`scale > 0`: the
+                // limits are validated positive, the thrust's around hover).
+                let outside = (v - b.hi).max(b.lo - v);
+                if outside > 0.0 {
+                    let excess = outside / b.scale();
+                    if excess > worst.0 {
+                        worst = (excess, gi, bi, v);
+                    }
                 }
                 let u = v - b.centre;
                 if u > ACTIVE * (b.hi - b.centre) || u < ACTIVE * (b.lo - b.centre) {
                     active[gi][bi] = true;
                 }
             }
-            at.push((x, f));
+            at.push((x, f, memo));
         }
         if worst.0 <= LIMIT_RTOL {
             return Ok((y, iterations));
@@ -574,7 +634,7 @@ fn limited(
         }
         rows.a.clear();
         rows.b.clear();
-        for ((gp, (x, f)), act) in grid.iter().zip(&at).zip(&active) {
+        for ((gp, (x, f, memo)), act) in grid.iter().zip(&at).zip(&active) {
             let mut jac: Option<[[f64; N_IN]; N_OUT]> = None;
             for (b, _) in bounds.iter().zip(act).filter(|(_, a)| **a) {
                 let v = value(b, gp, f, &y, nz);
@@ -586,7 +646,7 @@ fn limited(
                         row[axis * nz..(axis + 1) * nz].copy_from_slice(gp.dz(order, nz));
                     }
                     Kind::Flat { q } => {
-                        let jac = jac.get_or_insert_with(|| jacobian(model, psi_sc, x));
+                        let jac = jac.get_or_insert_with(|| jacobian(model, psi_sc, x, *memo));
                         for r in 1..=SNAP {
                             for ax in 0..3 {
                                 let j = jac[q][3 * (r - 1) + ax];
@@ -645,7 +705,14 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `d flat_outputs / d x` by central differences (the exact fixed point of the linearisation
 /// does not depend on the Jacobian's accuracy, only its convergence does).
-fn jacobian(model: &QuadParams, psi_sc: (f64, f64), x: &[f64; N_IN]) -> [[f64; N_IN]; N_OUT] {
+/// `memo`: the angles at `x` (from its flat outputs).
+fn jacobian(
+    model: &QuadParams,
+    psi_sc: (f64, f64),
+    x: &[f64; N_IN],
+    memo: Memo,
+) -> [[f64; N_IN]; N_OUT] {
+    let mut memo = memo;
     let mut j = [[0.0; N_IN]; N_OUT];
     for i in 0..N_IN {
         let h = 1e-6 * (1.0 + x[i].abs());
@@ -653,8 +720,8 @@ fn jacobian(model: &QuadParams, psi_sc: (f64, f64), x: &[f64; N_IN]) -> [[f64; N
         let mut xm = *x;
         xp[i] += h;
         xm[i] -= h;
-        let fp = flat_outputs(model, psi_sc, &xp);
-        let fm = flat_outputs(model, psi_sc, &xm);
+        let fp = flat_outputs(model, psi_sc, &xp, &mut memo);
+        let fm = flat_outputs(model, psi_sc, &xm, &mut memo);
         for q in 0..N_OUT {
             j[q][i] = (fp[q] - fm[q]) / (2.0 * h);
         }

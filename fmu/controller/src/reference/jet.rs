@@ -43,15 +43,17 @@ impl Jet {
 
     /// `asin`, with the argument clamped into `[-1, 1]` against rounding (the derivatives are
     /// infinite at `+-1`, a vertical thrust axis, which the controllers keep far from).
-    pub fn asin(self) -> Self {
+    /// The value `asin(u)` of the clamped argument is computed by `asin` (the library's, or
+    /// one the bound-aware design remembered at the same argument).
+    pub fn asin_by(self, asin: impl FnOnce(f64) -> f64) -> Self {
         let u = self.v.clamp(-1.0, 1.0);
         let c2 = 1.0 - u * u;
         let c = c2.sqrt();
-        self.chain(u.asin(), 1.0 / c, u / (c2 * c))
+        self.chain(asin(u), 1.0 / c, u / (c2 * c))
     }
 
-    /// `atan2(self, x)`.
-    pub fn atan2(self, x: Self) -> Self {
+    /// `atan2(self, x)`, its value `atan2(y, x)` computed by `atan2` (as in [`Jet::asin_by`]).
+    pub fn atan2_by(self, x: Self, atan2: impl FnOnce(f64, f64) -> f64) -> Self {
         let y = self;
         let r2 = x.v * x.v + y.v * y.v;
         // d/dt atan2(y, x) = (x y' - y x') / r2; the x'y' terms cancel in the numerator's derivative.
@@ -59,7 +61,7 @@ impl Jet {
         let num_d = x.v * y.dd - y.v * x.dd;
         let r2_d = 2.0 * (x.v * x.d + y.v * y.d);
         Self {
-            v: y.v.atan2(x.v),
+            v: atan2(y.v, x.v),
             d: num / r2,
             dd: (num_d * r2 - num * r2_d) / (r2 * r2),
         }
@@ -159,9 +161,17 @@ mod tests {
         close(ju * jw, fd(|t| u(t) * w(t), t0), 1e-6);
         close(ju / jw, fd(|t| u(t) / w(t), t0), 1e-6);
         close(jw.sqrt(), fd(|t| w(t).sqrt(), t0), 1e-6);
-        close(ju.asin(), fd(|t| u(t).asin(), t0), 1e-6);
-        close(ju.atan2(jw), fd(|t| u(t).atan2(w(t)), t0), 1e-6);
-        close((-ju).atan2(-jw), fd(|t| (-u(t)).atan2(-w(t)), t0), 1e-6);
+        close(ju.asin_by(f64::asin), fd(|t| u(t).asin(), t0), 1e-6);
+        close(
+            ju.atan2_by(jw, f64::atan2),
+            fd(|t| u(t).atan2(w(t)), t0),
+            1e-6,
+        );
+        close(
+            (-ju).atan2_by(-jw, f64::atan2),
+            fd(|t| (-u(t)).atan2(-w(t)), t0),
+            1e-6,
+        );
         close(ju.drag(0.3), fd(|t| -0.3 * u(t).abs() * u(t), t0), 1e-6);
         close((-ju).drag(0.3), fd(|t| 0.3 * u(t).abs() * u(t), t0), 1e-6);
         close(ju + jw * 2.0 - ju, fd(|t| 2.0 * w(t), t0), 1e-6);

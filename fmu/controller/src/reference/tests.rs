@@ -719,9 +719,10 @@ fn flat_map_certificate_decides_as_checking_every_sample() {
         let floor = 1e-6 * model.m * model.g;
         let n = ((r.t_end() - r.t_start()) / 1e-4).ceil() as usize;
         let certified_before = certified;
+        let mut cert = Certifier::new(&r, floor);
         for i in 0..=n {
             let t = r.t_start() + (r.t_end() - r.t_start()) * i as f64 / n as f64;
-            if r.flat_map_certified(t, floor, cfg.psi.sin_cos()) {
+            if cert.certified(t) {
                 certified += 1;
                 let s = r.sample(t);
                 assert!(
