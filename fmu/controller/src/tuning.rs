@@ -66,6 +66,12 @@ pub struct AttitudeTuning {
     /// at the plan exactly.
     #[serde(default)]
     pub correction_lead: f64,
+    /// With sampled angles: the first step's mean angle from the measured rate, `eta +
+    /// eta_dot dt/2` (the torque layer cannot move it by more than `tau'_max dt^2/6`), instead of
+    /// `(eta + a_1)/2`, the mean of the measured angle and the plan's first sample
+    /// (docs/design.md §5.8). The plan's first sample then enters the model from step 1 on.
+    #[serde(default)]
+    pub first_step_from_rate: bool,
 }
 
 /// Lower layer (docs/design.md §6): state `[eta; eta_dot]`, input `tau'`.
@@ -86,6 +92,14 @@ pub struct TorqueTuning {
     pub taup_max: f64,
     /// Per-step change of `tau'` (rad/s^2), hard.
     pub dtaup_max: f64,
+    /// Relative tightening of the soft per-step angle-change rows (roll, pitch and yaw) inside
+    /// the torque layer's QP: it plans the changes within `(1 - dangle_margin)` of `dangle_max`
+    /// and `dpsi_max` (the bounds counted stay the printed ones). The plant's change over a
+    /// step differs from the layer's ZOH double integrator by the computed torque held while
+    /// `M(eta)` and `V` move (measured 7e-8 to 1.7e-7 of the bound), so a plan that rides the
+    /// bound exactly breaks it by that much (docs/design.md §6.4). 0 in both tunings.
+    #[serde(default)]
+    pub dangle_margin: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -151,6 +165,7 @@ impl Tuning {
                 dt_max: table1::DT_MAX,
                 sampled_angles: false,
                 correction_lead: 0.0,
+                first_step_from_rate: false,
             },
             torque: TorqueTuning {
                 np: table2::torque::NP,
@@ -163,6 +178,7 @@ impl Tuning {
                 dpsi_max: table1::TQ_DPSI_MAX_DEG * DEG,
                 taup_max: table1::TAUP_MAX_DEG * DEG,
                 dtaup_max: table1::DTAUP_MAX_DEG * DEG,
+                dangle_margin: 0.0,
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
@@ -268,6 +284,15 @@ impl Tuning {
                 "correction lead {} steps must be finite and >= 0",
                 a.correction_lead
             ));
+        }
+        let m = self.torque.dangle_margin;
+        if !(m.is_finite() && (0.0..0.1).contains(&m)) {
+            return Err(format!(
+                "torque-layer angle-change margin {m} must be finite and in [0, 0.1)"
+            ));
+        }
+        if a.first_step_from_rate && !a.sampled_angles {
+            return Err("first_step_from_rate needs sampled_angles (docs/design.md §5.8)".into());
         }
         if !(self.slack_weight.is_finite() && self.slack_weight > 0.0) {
             return Err("slack weight must be finite and > 0".into());
@@ -446,4 +471,37 @@ impl quad_model::Fields for Tuning {
         field!("tq_Qdu", numbered TQ_INPUT, "", "", "torque layer input-rate weight (Table 2)", torque.qdu),
         field!("tq_Qtx", numbered TQ_STATE, "", "", "torque layer terminal weight (Table 2)", torque.qtx),
     ];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sampled-angle options and the torque layer's angle-change margin are validated
+    /// (docs/design.md §5.8, §6.4); both tunings have them off.
+    #[test]
+    fn sampled_angle_options_and_angle_change_margin_are_validated() {
+        for t in [Tuning::default_tuning(), Tuning::paper()] {
+            assert!(!t.attitude.sampled_angles && !t.attitude.first_step_from_rate);
+            assert_eq!(t.torque.dangle_margin, 0.0);
+            assert!(t.validate().is_ok());
+        }
+        let mut t = Tuning::default_tuning();
+        t.attitude.first_step_from_rate = true;
+        assert!(
+            t.validate().is_err(),
+            "first_step_from_rate without sampled angles"
+        );
+        t.attitude.sampled_angles = true;
+        assert!(t.validate().is_ok());
+        t.attitude.correction_lead = -1.0;
+        assert!(t.validate().is_err());
+        let mut t = Tuning::default_tuning();
+        for m in [-1e-6, 0.1, f64::NAN] {
+            t.torque.dangle_margin = m;
+            assert!(t.validate().is_err(), "margin {m}");
+        }
+        t.torque.dangle_margin = 1e-5;
+        assert!(t.validate().is_ok());
+    }
 }

@@ -55,6 +55,9 @@ fn main() {
     {
         tuning.attitude.sampled_angles = true;
         tuning.attitude.correction_lead = lead;
+        // SAMPLED_FROM_RATE=1: the first step's mean angle from the measured rate.
+        tuning.attitude.first_step_from_rate =
+            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
     }
     let model = QuadParams::default();
     let reference = match reference_for(&tuning, &model, ReferenceConfig::default()) {

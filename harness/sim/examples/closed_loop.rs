@@ -88,6 +88,13 @@ struct Args {
     /// §5.8 (not in either tuning: measured, not landed).
     #[arg(long, hide = true)]
     sampled_angles: Option<f64>,
+    /// With --sampled-angles: the first step's mean angle from the measured rate
+    /// (`AttitudeTuning::first_step_from_rate`, docs/design.md §5.8).
+    #[arg(long, hide = true)]
+    first_step_from_rate: bool,
+    /// The torque layer's angle-change margin (`TorqueTuning::dangle_margin`, docs/design.md §6.4).
+    #[arg(long, hide = true)]
+    tq_dangle_margin: Option<f64>,
     /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.
     #[arg(long, hide = true)]
     plain_reference: bool,
@@ -184,6 +191,10 @@ fn real_main() -> Result<(), String> {
     if let Some(lead) = args.sampled_angles {
         tuning.attitude.sampled_angles = true;
         tuning.attitude.correction_lead = lead;
+        tuning.attitude.first_step_from_rate = args.first_step_from_rate;
+    }
+    if let Some(m) = args.tq_dangle_margin {
+        tuning.torque.dangle_margin = m;
     }
     if let Some(f) = args.tq_qu_factor {
         tuning.torque.qu = tuning.torque.qu.map(|q| q * f);

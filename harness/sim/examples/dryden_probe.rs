@@ -9,8 +9,11 @@
 //!
 //! SEEDS: `1-20` (default) or a list `8,12,19`. With TRACE_SEED, that seed's roll, pitch,
 //! planned angles, `tau'`, thrust, estimate and position error every 0.1 s from 10 s on
-//! (`FROM=t` to start elsewhere); every enforced bound a seed breaks, by name.
-//! `SAMPLED_LEAD=x` flies sampled angles with correction lead `x` (docs/design.md §5.8).
+//! (`FROM=t` to start elsewhere); every enforced bound a seed breaks, by name; `VIOL=1`
+//! also every sample near the torque layer's angle-change bound (realised, predicted, least).
+//! `SAMPLED_LEAD=x` flies sampled angles with correction lead `x` (docs/design.md §5.8),
+//! `SAMPLED_FROM_RATE=1` with the first step from the measured rate; `TQ_SLACK=w` sets the
+//! torque layer's slack weight, `TQ_MARGIN=m` its angle-change margin.
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::{ControllerKind, SolveStatus};
 use quad_controller::reference::ReferenceConfig;
@@ -42,6 +45,22 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
     {
         tuning.attitude.sampled_angles = true;
         tuning.attitude.correction_lead = lead;
+        // SAMPLED_FROM_RATE=1: the first step's mean angle from the measured rate.
+        tuning.attitude.first_step_from_rate =
+            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
+    }
+    if let Some(w) = std::env::var("TQ_SLACK")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        tuning.slack_weight = w;
+    }
+    // TQ_MARGIN=m: the torque layer's angle-change margin (`TorqueTuning::dangle_margin`).
+    if let Some(m) = std::env::var("TQ_MARGIN")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        tuning.torque.dangle_margin = m;
     }
     let model = QuadParams::default();
     let reference = Arc::new(
@@ -64,6 +83,8 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(DURATION);
+    let viol = std::env::var("VIOL").is_ok_and(|v| v == "1");
+    let mut taup_prev = [0.0; 3];
     for k in 0..n {
         let t = k as f64 * dt;
         let y = *plant.state();
@@ -110,6 +131,41 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
             eprintln!("seed {seed}: plant {e}");
             break;
         }
+        if trace && viol {
+            // VIOL=1: every sample whose roll/pitch change comes within 1e-4 of the torque
+            // layer's per-step bound: the realised change, the torque layer's own ZOH prediction
+            // of it (`eta_dot dt + tau' dt^2/2`) and the least change the hard `tau'` bounds
+            // allow from this state (all relative to the bound, minus 1).
+            let yn = plant.state();
+            let rate = quad_model::kinematics::eta_dot_from_omega(y.eta, y.omega);
+            let tq = &tuning.torque;
+            for ax in 0..2 {
+                let real = yn.eta[ax] - y.eta[ax];
+                if real.abs() < tq.dangle_max * (1.0 - 1e-4) {
+                    continue;
+                }
+                let tp = diag.tau_prime[ax];
+                let lo = (-tq.taup_max).max(taup_prev[ax] - tq.dtaup_max);
+                let hi = tq.taup_max.min(taup_prev[ax] + tq.dtaup_max);
+                let dz = |u: f64| rate[ax] * dt + 0.5 * dt * dt * u;
+                let least = if dz(lo) * dz(hi) <= 0.0 {
+                    0.0
+                } else {
+                    dz(lo).abs().min(dz(hi).abs())
+                };
+                let b = tq.dangle_max;
+                println!(
+                    "  t {t:6.2} ax {ax}: real {:+.3e} zoh {:+.3e} least {:+.3e}  tau' {:8.3} deg/s2 window [{:8.3}, {:8.3}]",
+                    real.abs() / b - 1.0,
+                    dz(tp).abs() / b - 1.0,
+                    least / b - 1.0,
+                    tp.to_degrees(),
+                    lo.to_degrees(),
+                    hi.to_degrees()
+                );
+            }
+        }
+        taup_prev = diag.tau_prime;
     }
     let n10 = ((DURATION / dt).round() as usize).min(samples.len());
     let hover = model.hover_thrust();

@@ -1,6 +1,7 @@
 //! Region-of-attraction probe (docs/region-of-attraction.md): one 30 s run per line of
 //! arguments `kind dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr` (m, m/s, deg, deg/s),
-//! or `grid` for the acceptance grid of `tests/roa.rs`.
+//! or `grid [pos|vel|corners]` for the acceptance grid of `tests/roa.rs` (`corners`: the
+//! attitude, rate and combined starts, rates first).
 
 use quad_controller::controller::ControllerKind;
 use quad_controller::tuning::Tuning;
@@ -15,6 +16,24 @@ fn show(kind: ControllerKind, p: &Perturbation) -> bool {
             let (f, i) = <Tuning as quad_model::Fields>::find(k).expect("field");
             (f.setter(i))(&mut t, v.parse().expect("number"));
         }
+    }
+    // SAMPLED_LEAD=x: sampled angles with correction lead x, SAMPLED_FROM_RATE=1 with the first
+    // step from the measured rate (docs/design.md §5.8; not FMU parameters).
+    if let Some(lead) = std::env::var("SAMPLED_LEAD")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        t.attitude.sampled_angles = true;
+        t.attitude.correction_lead = lead;
+        t.attitude.first_step_from_rate =
+            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
+    }
+    // TQ_MARGIN=m: the torque layer's angle-change margin (`TorqueTuning::dangle_margin`).
+    if let Some(m) = std::env::var("TQ_MARGIN")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+    {
+        t.torque.dangle_margin = m;
     }
     let (v, r) = run_tuned(kind, &t, p).expect("run");
     let d = r.diverged.as_ref().map_or(String::new(), |d| d.1.clone());
@@ -64,6 +83,56 @@ fn main() {
         let what = args.get(1).map_or("all", String::as_str);
         let mut ok = 0;
         let mut n = 0;
+        if what == "corners" {
+            // The starts of tests/roa.rs `attitude_and_rate_corners_and_combined_starts`.
+            let c = 1.0 / 3f64.sqrt();
+            let tilt = |r: f64, p: f64| Perturbation {
+                deta_deg: [r, p, 0.0],
+                ..Default::default()
+            };
+            let starts = [
+                Perturbation {
+                    dw_deg: [10.0, -10.0, 10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    dw_deg: [-10.0, -10.0, -10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    dp: [0.5 * c; 3],
+                    dv: [0.25 * c; 3],
+                    deta_deg: [2.5, 2.5, 5.0],
+                    dw_deg: [5.0; 3],
+                },
+                Perturbation {
+                    dp: [c, c, c],
+                    dv: [0.5 * c, 0.5 * c, 0.5 * c],
+                    deta_deg: [5.0, 5.0, 0.0],
+                    ..Default::default()
+                },
+                tilt(5.0, 5.0),
+                tilt(-5.0, 5.0),
+                tilt(5.0, -5.0),
+                tilt(-5.0, -5.0),
+                Perturbation {
+                    deta_deg: [0.0, 0.0, 10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    deta_deg: [0.0, 0.0, -10.0],
+                    ..Default::default()
+                },
+            ];
+            for kind in kinds {
+                for p in &starts {
+                    n += 1;
+                    ok += usize::from(show(kind, p));
+                }
+            }
+            println!("{ok}/{n} settled");
+            return;
+        }
         for kind in kinds {
             for d in directions26() {
                 if what == "all" || what == "pos" {

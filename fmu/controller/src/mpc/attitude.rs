@@ -234,7 +234,7 @@ impl AttitudeMpc {
         let x0 = [
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
-        me.prepare(x0, r0.eta, refs, [0.0; 3]);
+        me.prepare(x0, r0.eta, [0.0; 3], refs, [0.0; 3]);
         // The fast path: per (step, input) the box and the rate rows as two-sided rows.
         let fast_rows: Vec<FastRow> = (0..nz)
             .flat_map(|j| {
@@ -282,9 +282,17 @@ impl AttitudeMpc {
     }
 
     /// Writes `P`, `q`, `b` for the measured state `x0 = [xi; xi_dot]`, measured attitude
-    /// (the yaw always, roll and pitch with sampled angles), the reference at `t_k + s dt`,
-    /// `s = 0..=Np`, and the disturbance estimate.
-    fn prepare(&mut self, x0: [f64; 6], eta_meas: [f64; 3], refs: &[RefSample], d_hat: [f64; 3]) {
+    /// (the yaw always, roll and pitch with sampled angles) and its rate (with
+    /// `first_step_from_rate`), the reference at `t_k + s dt`, `s = 0..=Np`, and the
+    /// disturbance estimate.
+    fn prepare(
+        &mut self,
+        x0: [f64; 6],
+        eta_meas: [f64; 3],
+        eta_dot_meas: [f64; 3],
+        refs: &[RefSample],
+        d_hat: [f64; 3],
+    ) {
         let n = self.n;
         let dt = self.dt;
         let mass = self.model.m;
@@ -292,6 +300,7 @@ impl AttitudeMpc {
         let psi_meas = eta_meas[2];
         let psi0_ref = refs[0].eta[2];
         let sampled = self.tun.sampled_angles;
+        let from_rate = sampled && self.tun.first_step_from_rate;
         if sampled {
             // docs/design.md §5.8: the angle references are the flat angles at the samples.
             for (j, r) in refs.iter().enumerate() {
@@ -316,10 +325,16 @@ impl AttitudeMpc {
                 let vel = std::array::from_fn(|i| 0.5 * (r.vel[i] + rn.vel[i]));
                 let (t_mid, _, _) = flat_thrust_angles_sc(&self.model, acc, vel, sc, d_hat);
                 let (a0, a1) = (self.aref[s], self.aref[s + 1]);
-                (
-                    [t_mid, a1[0], a1[1]],
-                    [t_mid, 0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])],
-                )
+                let mean = if s == 0 && from_rate {
+                    // Step 0's mean angle from the measured rate (fixed): `eta + eta_dot dt/2`.
+                    [
+                        eta_meas[0] + 0.5 * dt * eta_dot_meas[0],
+                        eta_meas[1] + 0.5 * dt * eta_dot_meas[1],
+                    ]
+                } else {
+                    [0.5 * (a0[0] + a1[0]), 0.5 * (a0[1] + a1[1])]
+                };
+                ([t_mid, a1[0], a1[1]], [t_mid, mean[0], mean[1]])
             } else {
                 let (t_ref, phi_ref, theta_ref) =
                     flat_thrust_angles_sc(&self.model, r.acc, r.vel, sc, d_hat);
@@ -357,11 +372,20 @@ impl AttitudeMpc {
                     }
                 }
             }
-            // The measured angles' part of step 0's mean, off its linearisation point.
-            let a0 = self.aref[0];
-            for i in 0..3 {
-                self.wfree[0][i] += self.bc[0][i][1] * (eta_meas[0] - a0[0])
-                    + self.bc[0][i][2] * (eta_meas[1] - a0[1]);
+            if from_rate {
+                // Step 0 is linearised at its fixed mean angle: z_0 (the sample at t_{k+1})
+                // enters from step 1 on only.
+                for i in 0..3 {
+                    self.bc[0][i][1] = 0.0;
+                    self.bc[0][i][2] = 0.0;
+                }
+            } else {
+                // The measured angles' part of step 0's mean, off its linearisation point.
+                let a0 = self.aref[0];
+                for i in 0..3 {
+                    self.wfree[0][i] += self.bc[0][i][1] * (eta_meas[0] - a0[0])
+                        + self.bc[0][i][2] * (eta_meas[1] - a0[1]);
+                }
             }
         }
         // Free response (z = 0, i.e. u = u_ref) and its tracking error.
@@ -572,10 +596,11 @@ impl AttitudeMpc {
         &mut self,
         x0: [f64; 6],
         eta_meas: [f64; 3],
+        eta_dot_meas: [f64; 3],
         refs: &[RefSample],
         d_hat: [f64; 3],
     ) -> LayerStats {
-        self.prepare(x0, eta_meas, refs, d_hat);
+        self.prepare(x0, eta_meas, eta_dot_meas, refs, d_hat);
         let stats = self.qp.solve(true);
         if stats.status == SolveStatus::Failed {
             self.plan.copy_within(1.., 0);
@@ -817,13 +842,25 @@ mod tests {
         condensed_cost_matches_simulation_with(true);
     }
 
+    /// The same with sampled angles and step 0 from the measured rate (`first_step_from_rate`):
+    /// `z_0` enters from step 1 on only.
+    #[test]
+    fn condensed_cost_matches_simulation_with_the_first_step_from_the_rate() {
+        condensed_cost_matches_simulation_with_mode(true, true);
+    }
+
     fn condensed_cost_matches_simulation_with(sampled: bool) {
+        condensed_cost_matches_simulation_with_mode(sampled, false);
+    }
+
+    fn condensed_cost_matches_simulation_with_mode(sampled: bool, from_rate: bool) {
         use crate::reference::{Reference, ReferenceConfig};
         let model = QuadParams::default();
         let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
         let mut tun = crate::tuning::Tuning::default_tuning().attitude;
         tun.qdu = [0.3, 0.2, 0.1];
         tun.sampled_angles = sampled;
+        tun.first_step_from_rate = from_rate;
         let n = tun.np;
         let dt = 0.01;
         let t0 = 2.0;
@@ -842,7 +879,7 @@ mod tests {
             r0.vel[2],
         ];
         let d_hat = [0.05, -0.02, 0.01];
-        mpc.prepare(x0, [0.004, -0.003, 0.01], &refs, d_hat);
+        mpc.prepare(x0, [0.004, -0.003, 0.01], [0.02, -0.03, 0.01], &refs, d_hat);
         let cost = |z: &[f64]| -> f64 {
             let mut x = x0;
             let mut j = 0.0;
@@ -914,11 +951,23 @@ mod tests {
     /// measured angles), to second order in the deviations.
     #[test]
     fn sampled_angles_apply_the_mean_of_two_samples() {
+        sampled_angles_apply_the_mean_with(false);
+    }
+
+    /// The same with step 0 from the measured rate: its mean angle is `eta + eta_dot dt/2`,
+    /// whatever the plan.
+    #[test]
+    fn sampled_angles_from_the_rate_apply_the_measured_mean_at_step_0() {
+        sampled_angles_apply_the_mean_with(true);
+    }
+
+    fn sampled_angles_apply_the_mean_with(from_rate: bool) {
         use crate::reference::{Reference, ReferenceConfig};
         let model = QuadParams::default();
         let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
         let mut tun = crate::tuning::Tuning::default_tuning().attitude;
         tun.sampled_angles = true;
+        tun.first_step_from_rate = from_rate;
         let n = tun.np;
         let dt = 0.01;
         let refs: Vec<RefSample> = (0..=n)
@@ -930,10 +979,12 @@ mod tests {
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
         let psi = 0.02;
-        mpc.prepare(x0, [0.0, 0.0, psi], &refs, [0.0; 3]);
-        // Measured angles a little off the flat ones (the check is to second order).
+        mpc.prepare(x0, [0.0, 0.0, psi], [0.0; 3], &refs, [0.0; 3]);
+        // Measured angles a little off the flat ones (the check is to second order), and a
+        // measured rate.
         let eta = [mpc.aref[0][0] + 3e-4, mpc.aref[0][1] - 2e-4, psi];
-        mpc.prepare(x0, eta, &refs, [0.0; 3]);
+        let eta_dot = [0.02, -0.015, 0.0];
+        mpc.prepare(x0, eta, eta_dot, &refs, [0.0; 3]);
         let eps = 1e-4;
         let z: Vec<[f64; 3]> = (0..n)
             .map(|s| std::array::from_fn(|c| eps * ((3 * s + c) as f64 * 0.7).sin()))
@@ -949,7 +1000,14 @@ mod tests {
                     mpc.uref[s - 1][2] + z[s - 1][2],
                 ]
             };
-            let mean = [0.5 * (prev[0] + u[1]), 0.5 * (prev[1] + u[2])];
+            let mean = if s == 0 && from_rate {
+                [
+                    eta[0] + 0.5 * dt * eta_dot[0],
+                    eta[1] + 0.5 * dt * eta_dot[1],
+                ]
+            } else {
+                [0.5 * (prev[0] + u[1]), 0.5 * (prev[1] + u[2])]
+            };
             let psi_s = psi + refs[s].eta[2] - psi0;
             let re3 = r_e3([mean[0], mean[1], psi_s]);
             let r = &refs[s];
@@ -993,7 +1051,7 @@ mod tests {
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
         assert_ne!(
-            mpc.step(x0, [0.0; 3], &refs, [0.0; 3]).status,
+            mpc.step(x0, [0.0; 3], [0.0; 3], &refs, [0.0; 3]).status,
             SolveStatus::Failed
         );
         let plan = mpc.plan().to_vec();
@@ -1001,7 +1059,7 @@ mod tests {
         let mut bad = x0;
         bad[3] = f64::NAN;
         assert_eq!(
-            mpc.step(bad, [0.0; 3], &refs, [0.0; 3]).status,
+            mpc.step(bad, [0.0; 3], [0.0; 3], &refs, [0.0; 3]).status,
             SolveStatus::Failed
         );
         let du = [tun.dt_max, tun.dangle_max, tun.dangle_max];

@@ -323,7 +323,7 @@ impl Controller for TwoLayerMpc {
         self.maybe_join(t, y, eta_dot, d_hat);
         self.track.sample_horizon(t, self.dt, &mut self.refs);
         let x0 = [y.pos[0], y.pos[1], y.pos[2], y.vel[0], y.vel[1], y.vel[2]];
-        let att_stats = self.att.step(x0, y.eta, &self.refs, d_hat);
+        let att_stats = self.att.step(x0, y.eta, eta_dot, &self.refs, d_hat);
         let u = self.att.plan()[0];
 
         let nt = self.tq.horizon();

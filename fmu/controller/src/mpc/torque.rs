@@ -155,11 +155,14 @@ impl TorqueMpc {
             }
             let mut q = vec![0.0; nv];
             q[n..].fill(slack_weight);
-            let dangle_max = if bounded {
-                tun.dangle_max
-            } else {
-                tun.dpsi_max
-            };
+            // The planned changes stay within `1 - dangle_margin` of the bound (0 in both
+            // tunings: the printed bound itself).
+            let dangle_max = (1.0 - tun.dangle_margin)
+                * if bounded {
+                    tun.dangle_max
+                } else {
+                    tun.dpsi_max
+                };
             let mut b = vec![0.0; m];
             b[..2 * n].fill(tun.taup_max);
             b[2 * n..4 * n].fill(tun.dtaup_max);
@@ -330,6 +333,41 @@ impl TorqueMpc {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `dangle_margin` (docs/design.md §6.4): a reference far ahead makes the plan ride the
+    /// per-step angle-change bound; with the margin the planned first change stays within
+    /// `(1 - margin)` of it, without the margin it reaches the bound.
+    #[test]
+    fn angle_change_margin_keeps_the_plan_inside_the_bound() {
+        let dt = 0.01;
+        for margin in [0.0, 1e-3] {
+            let mut tun = crate::tuning::Tuning::default_tuning().torque;
+            tun.dangle_margin = margin;
+            let mut mpc = TorqueMpc::new(&tun, dt, 1e4, QpSolver::default()).unwrap();
+            let n = tun.np;
+            let eta_ref = vec![0.1; n];
+            let rate_ref = vec![tun.dangle_max / dt; n];
+            let taup_ref = vec![0.0; n];
+            // Moving at the bound's rate already: the first change is the rate's, unless braked.
+            let rate0 = tun.dangle_max / dt;
+            for ax in 0..2 {
+                let inp = AxisInput {
+                    eta0: 0.0,
+                    rate0,
+                    eta_ref: &eta_ref,
+                    rate_ref: &rate_ref,
+                    taup_ref: &taup_ref,
+                };
+                let (v, _) = mpc.step_axis(ax, &inp);
+                let change = dt * rate0 + 0.5 * dt * dt * v;
+                let bound = (1.0 - margin) * tun.dangle_max;
+                assert!(
+                    change <= bound * (1.0 + 1e-9) && change >= bound * (1.0 - 1e-6),
+                    "margin {margin} axis {ax}: change {change} against {bound}"
+                );
+            }
+        }
+    }
 
     /// The constant Hessian and the gradient reproduce the cost evaluated by simulating the
     /// double integrator (`J(z) - J(0) = 1/2 z'Pz + q'z` over `tau'`, slacks at zero), and the
