@@ -97,7 +97,7 @@ pub struct TorqueTuning {
     /// and `dpsi_max` (the bounds counted stay the printed ones). The plant's change over a
     /// step differs from the layer's ZOH double integrator by the computed torque held while
     /// `M(eta)` and `V` move (measured 7e-8 to 1.7e-7 of the bound), so a plan that rides the
-    /// bound exactly breaks it by that much (docs/design.md §6.4). 0 in both tunings.
+    /// bound exactly breaks it by that much (docs/design.md §5.8). 0 in both tunings.
     #[serde(default)]
     pub dangle_margin: f64,
 }
@@ -478,7 +478,7 @@ mod tests {
     use super::*;
 
     /// The sampled-angle options and the torque layer's angle-change margin are validated
-    /// (docs/design.md §5.8, §6.4); both tunings have them off.
+    /// (docs/design.md §5.8); both tunings have them off.
     #[test]
     fn sampled_angle_options_and_angle_change_margin_are_validated() {
         for t in [Tuning::default_tuning(), Tuning::paper()] {

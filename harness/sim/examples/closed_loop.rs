@@ -92,7 +92,7 @@ struct Args {
     /// (`AttitudeTuning::first_step_from_rate`, docs/design.md §5.8).
     #[arg(long, hide = true)]
     first_step_from_rate: bool,
-    /// The torque layer's angle-change margin (`TorqueTuning::dangle_margin`, docs/design.md §6.4).
+    /// The torque layer's angle-change margin (`TorqueTuning::dangle_margin`, docs/design.md §5.8).
     #[arg(long, hide = true)]
     tq_dangle_margin: Option<f64>,
     /// Use the plain min-snap reference (no derivative limits) instead of the bound-aware one.

@@ -334,7 +334,7 @@ impl TorqueMpc {
 mod tests {
     use super::*;
 
-    /// `dangle_margin` (docs/design.md §6.4): a reference far ahead makes the plan ride the
+    /// `dangle_margin` (docs/design.md §5.8): a reference far ahead makes the plan ride the
     /// per-step angle-change bound; with the margin the planned first change stays within
     /// `(1 - margin)` of it, without the margin it reaches the bound.
     #[test]
