@@ -42,7 +42,7 @@ PLANT_FMU = "Quadcopter.fmu"
 SCENARIOS = (1, 2)
 #: The controller FMU's `controller` items (a test checks them against its modelDescription).
 CONTROLLERS = ("mpc", "mpc_dob", "pid", "lqr", "se3")
-TUNINGS = ("default", "paper")
+TUNINGS = ("default", "paper", "tracking")
 #: Plant `wind_model` of each scenario (docs/design.md §7); the gust parameters' defaults are docs/design.md §3's.
 SCENARIO_WIND = {1: "none", 2: "gust"}
 

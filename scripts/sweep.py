@@ -292,7 +292,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=None, metavar="N", help="number of drawn conditions")
     ap.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the generator (docs/sweeps.md §3)")
     ap.add_argument("--controllers", default=None, metavar="LIST", help="comma-separated controllers")
-    ap.add_argument("--tuning", default=None, help="default or paper")
+    ap.add_argument("--tuning", default=None, help="default, paper or tracking")
     ap.add_argument("--stop-time", type=float, default=None, metavar="S", help="length of each run (s)")
     ap.add_argument("--mismatch", type=float, default=None, metavar="M",
                     help="half-width of the model-mismatch factors (mismatch.half_width)")

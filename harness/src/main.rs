@@ -212,7 +212,7 @@ struct StudyArgs {
     /// Controllers (comma-separated or repeated); default: the scenario's, else all.
     #[arg(long, value_delimiter = ',', num_args = 1..)]
     controller: Vec<String>,
-    /// default or paper; default: the scenario's (default).
+    /// default, paper or tracking; default: the scenario's (default).
     #[arg(long)]
     tuning: Option<String>,
     /// FMU.NAME=VALUE (FMU: controller or plant), repeatable: applied after the scenario's
@@ -318,7 +318,7 @@ struct SweepArgs {
     /// Comma-separated controllers.
     #[arg(long, value_name = "LIST")]
     controllers: Option<String>,
-    /// default or paper.
+    /// default, paper or tracking.
     #[arg(long)]
     tuning: Option<String>,
     /// Length of each run (s).

@@ -38,7 +38,7 @@ use quad_model::{Bounds, Fields, paper};
 
 /// The controller FMU's `controller` items, in order (a test checks them).
 pub const CONTROLLERS: [&str; 5] = ["mpc", "mpc_dob", "pid", "lqr", "se3"];
-pub const TUNINGS: [&str; 2] = ["default", "paper"];
+pub const TUNINGS: [&str; 3] = ["default", "paper", "tracking"];
 /// The paper's scenarios, by number (`harness/scenarios/paper_N.toml`).
 pub const SCENARIOS: [u32; 2] = [1, 2];
 /// Scenario length (s) and communication step = controller sample period (s), docs/design.md §7.
@@ -129,7 +129,8 @@ impl RunSpec {
         let tuning = tuning.unwrap_or(&scenario.tuning).to_string();
         if !TUNINGS.contains(&tuning.as_str()) {
             return Err(StudyError::Spec(format!(
-                "tuning {tuning}: expected default or paper"
+                "tuning {tuning}: expected one of {}",
+                TUNINGS.join(", ")
             )));
         }
         Ok(Self {

@@ -25,7 +25,7 @@ DEFAULT_DEFINITION = REPO / "harness" / "sweeps" / "default.toml"
 
 #: The controller FMU's `controller` and `tuning` items (as harness/src/study.rs).
 CONTROLLERS = ("mpc", "mpc_dob", "pid", "lqr", "se3")
-TUNINGS = ("default", "paper")
+TUNINGS = ("default", "paper", "tracking")
 WIND_MODELS = ("none", "gust", "dryden")
 
 #: The largest `runs`: each run owns a block of 2^32 generator outputs (docs/sweeps.md §3.1).

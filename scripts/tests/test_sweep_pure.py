@@ -150,7 +150,7 @@ def test_options_override_and_are_checked_by_name():
     assert (d.runs, d.seed, d.stop_time, d.controllers, d.models, d.half_width) == \
         (3, 2**64 - 1, 2.0, ("pid", "lqr"), ("dryden",), 0.1)
     for kw, message in ((dict(controllers="pid,pid"), "--controllers: `pid` is listed twice"),
-                        (dict(tuning="fast"), "--tuning: unknown tuning `fast` (expected one of default, paper)"),
+                        (dict(tuning="fast"), "--tuning: unknown tuning `fast` (expected one of default, paper, tracking)"),
                         (dict(seed=-1), "--seed: -1 is out of range (0 to 18446744073709551615)"),
                         (dict(wind=","), "--wind: the list is empty")):
         with pytest.raises(sweeps.DefinitionError) as e:

@@ -1,6 +1,7 @@
-//! The two tunings of docs/design.md §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
+//! The tunings of docs/design.md §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
 //! `default` changes only what docs/design.md §9/§9b and this project's measurements show must change.
-//! Every departure is listed in the README's tuning table with its measured effect.
+//! Every departure is listed in the README's tuning table with its measured effect. `tracking` is
+//! `default` with the sampled-angle top layer of docs/design.md §5.8 (§6b.8).
 
 use quad_model::field;
 use serde::{Deserialize, Serialize};
@@ -9,6 +10,7 @@ use serde::{Deserialize, Serialize};
 pub enum TuningKind {
     Default,
     Paper,
+    Tracking,
 }
 
 impl TuningKind {
@@ -16,9 +18,10 @@ impl TuningKind {
         match self {
             Self::Default => "default",
             Self::Paper => "paper",
+            Self::Tracking => "tracking",
         }
     }
-    pub const ALL: [TuningKind; 2] = [Self::Default, Self::Paper];
+    pub const ALL: [TuningKind; 3] = [Self::Default, Self::Paper, Self::Tracking];
 
     pub fn from_name(s: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|k| k.name() == s)
@@ -31,6 +34,10 @@ impl TuningKind {
                 "the project's tuning (docs/design.md §6b: each change from the paper, measured)"
             }
             Self::Paper => "Tables 1-2 exactly as printed",
+            Self::Tracking => {
+                "default with the sampled-angle top layer (docs/design.md §5.8, §6b.8): \
+                 nominal tracking ~100x finer, some robustness margin traded"
+            }
         }
     }
 }
@@ -220,10 +227,30 @@ impl Tuning {
         t
     }
 
+    /// `default` with the layers' timing made consistent (docs/design.md §5.6 "Where the
+    /// scenario-1 error comes from", §5.8, §6b.8): the top layer plans sampled angles, step 0
+    /// from the measured angle rate, the torque layer aims the plan's correction 0.65 of a step
+    /// ahead and plans angle changes 1e-5 inside their bound. Scenario 1 IAE 1.4e-5 instead of
+    /// 0.0020; what it costs is measured in §5.8 (larger cycles under strong turbulence).
+    pub fn tracking() -> Self {
+        let mut t = Self::default_tuning();
+        t.kind = TuningKind::Tracking;
+        t.attitude.sampled_angles = true;
+        // §5.8's table: 0.55-1.1 keep the region-of-attraction grid and the asserted Dryden
+        // test; 0.65 has the best scenario 2 (0.0262) with the fewest Dryden 1.5 m/s cycles.
+        t.attitude.correction_lead = 0.65;
+        t.attitude.first_step_from_rate = true;
+        // §5.8: the CTC's held torque moves the plant up to 1.7e-7 of the bound off the ZOH
+        // prediction; the margin keeps a plan on the bound from landing just past it.
+        t.torque.dangle_margin = 1e-5;
+        t
+    }
+
     pub fn of_kind(kind: TuningKind) -> Self {
         match kind {
             TuningKind::Default => Self::default_tuning(),
             TuningKind::Paper => Self::paper(),
+            TuningKind::Tracking => Self::tracking(),
         }
     }
 

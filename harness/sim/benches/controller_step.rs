@@ -35,7 +35,11 @@ fn main() -> Result<(), String> {
     if std::env::args().any(|a| a == "--setup-only") {
         return Ok(());
     }
-    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+    for tuning in [
+        Tuning::default_tuning(),
+        Tuning::paper(),
+        Tuning::tracking(),
+    ] {
         let reference = Arc::new(
             reference_for(&tuning, &model, ReferenceConfig::default())
                 .or_else(|_| {

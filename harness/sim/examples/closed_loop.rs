@@ -54,7 +54,7 @@ struct Args {
     /// mpc, mpc_dob, pid or lqr; all if omitted.
     #[arg(long)]
     controller: Option<String>,
-    /// default or paper.
+    /// default, paper or tracking.
     #[arg(long, default_value = "default")]
     tuning: String,
     /// `paper` plus the first I changes of the README's tuning table (overrides --tuning).
@@ -155,8 +155,12 @@ fn real_main() -> Result<(), String> {
             (t, format!("without{j}"))
         }
         None => {
-            let k = TuningKind::from_name(&args.tuning)
-                .ok_or_else(|| format!("--tuning {}: expected default or paper", args.tuning))?;
+            let k = TuningKind::from_name(&args.tuning).ok_or_else(|| {
+                format!(
+                    "--tuning {}: expected default, paper or tracking",
+                    args.tuning
+                )
+            })?;
             (Tuning::of_kind(k), k.name().to_string())
         }
     };

@@ -9,7 +9,7 @@
 //! in a sustained oscillation (a cycle the loop keeps up by itself), whatever the turbulence
 //! forced before. The IAE is the scenario's, over the first 10 s.
 //!
-//! Release only, 160 closed loops of 25 s: `cargo test --release -p quad-sim --test dryden`.
+//! Release only, 320 closed loops of 25 s (both tunings): `cargo test --release -p quad-sim --test dryden`.
 
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::{ControllerKind, SolveStatus};
@@ -43,8 +43,7 @@ fn dryden(seed: u64, sigma: f64) -> WindModel {
 }
 
 /// One run: the turbulence as the plant's wind input up to `DURATION`, still air after it.
-fn run(kind: ControllerKind, seed: u64, sigma: f64) -> Outcome {
-    let tuning = Tuning::default_tuning();
+fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
     let model = QuadParams::default();
     let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
@@ -106,12 +105,16 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64) -> Outcome {
 }
 
 /// Runs the seeds of one controller and intensity on two threads (the machine's cores).
-fn seeds(kind: ControllerKind, sigma: f64) -> Vec<Outcome> {
+fn seeds(kind: ControllerKind, tuning: Tuning, sigma: f64) -> Vec<Outcome> {
     let all: Vec<u64> = (1..=SEEDS).collect();
     let (a, b) = all.split_at(all.len() / 2);
     std::thread::scope(|s| {
-        let h = s.spawn(|| a.iter().map(|&k| run(kind, k, sigma)).collect::<Vec<_>>());
-        let mut rb: Vec<_> = b.iter().map(|&k| run(kind, k, sigma)).collect();
+        let h = s.spawn(|| {
+            a.iter()
+                .map(|&k| run(kind, tuning, k, sigma))
+                .collect::<Vec<_>>()
+        });
+        let mut rb: Vec<_> = b.iter().map(|&k| run(kind, tuning, k, sigma)).collect();
         let mut ra = h.join().unwrap();
         ra.append(&mut rb);
         ra
@@ -125,7 +128,7 @@ struct Table {
     problems: Vec<String>,
 }
 
-fn measure() -> Table {
+fn measure(tuning: Tuning) -> Table {
     let mut t = Table {
         rows: Vec::new(),
         problems: Vec::new(),
@@ -137,12 +140,13 @@ fn measure() -> Table {
             .into_iter()
             .enumerate()
         {
-            let out = seeds(kind, sigma);
+            let out = seeds(kind, tuning, sigma);
             mean[c] = out.iter().map(|o| o.iae).sum::<f64>() / out.len() as f64;
             for (seed, o) in (1..).zip(&out) {
                 if o.violations > 0 || o.failures > 0 {
                     t.problems.push(format!(
-                        "{} sigma {sigma} seed {seed}: {} violations, {} failed solves",
+                        "{:?} {} sigma {sigma} seed {seed}: {} violations, {} failed solves",
+                        tuning.kind,
                         kind.name(),
                         o.violations,
                         o.failures
@@ -175,28 +179,37 @@ impl Table {
 
 /// What holds (docs/design.md §5.6): `mpc_dob`'s mean IAE is no worse than `mpc`'s at sigma_u
 /// = 0.5, 1 and 1.5 m/s, no `mpc_dob` seed ends in a sustained oscillation at 0.5 and 1 m/s,
-/// and no run at any of the four intensities breaks an enforced bound or fails a solve.
+/// and no run at any of the four intensities breaks an enforced bound or fails a solve; under
+/// the `default` and the `tracking` tuning (docs/design.md §5.8, §6b.8).
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only")]
 fn observer_no_worse_than_mpc_under_dryden_turbulence() {
-    let t = measure();
-    let mut problems = t.problems.clone();
-    for (sigma, mean, osc) in &t.rows {
-        if *sigma <= 1.5 && mean[1] > mean[0] {
-            problems.push(format!(
-                "sigma_u {sigma}: mpc_dob mean IAE {:.4} above mpc's {:.4}",
-                mean[1], mean[0]
-            ));
+    for tuning in [Tuning::default_tuning(), Tuning::tracking()] {
+        let t = measure(tuning);
+        let mut problems = t.problems.clone();
+        for (sigma, mean, osc) in &t.rows {
+            if *sigma <= 1.5 && mean[1] > mean[0] {
+                problems.push(format!(
+                    "sigma_u {sigma}: mpc_dob mean IAE {:.4} above mpc's {:.4}",
+                    mean[1], mean[0]
+                ));
+            }
+            if *sigma <= 1.0 && !osc[1].is_empty() {
+                problems.push(format!(
+                    "sigma_u {sigma}: mpc_dob seeds {:?} in a sustained oscillation",
+                    osc[1]
+                ));
+            }
         }
-        if *sigma <= 1.0 && !osc[1].is_empty() {
-            problems.push(format!(
-                "sigma_u {sigma}: mpc_dob seeds {:?} in a sustained oscillation",
-                osc[1]
-            ));
-        }
+        let what = format!("{:?} tuning", tuning.kind);
+        assert!(
+            problems.is_empty(),
+            "{what}\n{}\n{}",
+            t.text(),
+            problems.join("\n")
+        );
+        println!("{what}\n{}", t.text());
     }
-    assert!(problems.is_empty(), "{}\n{}", t.text(), problems.join("\n"));
-    println!("{}", t.text());
 }
 
 /// Known shortfall (docs/design.md §5.6): the whole of issue 10 item 2. At sigma_u = 3 m/s
@@ -206,7 +219,7 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
 #[test]
 #[ignore = "known shortfall: sigma_u 1.5 and 3 m/s (docs/design.md §5.6)"]
 fn observer_no_worse_than_mpc_and_no_sustained_oscillation_at_every_intensity() {
-    let t = measure();
+    let t = measure(Tuning::default_tuning());
     let bad = t
         .rows
         .iter()

@@ -7,7 +7,7 @@
 //! children, dropping the "IP iteration" timer's hash map, which the first timed section of the
 //! iteration loop then allocates again). The timers are not optional in 0.11 and their fields
 //! are private; a step that falls back therefore allocates once per Clarabel solve, which the
-//! tests show exactly (and that no step of either tuning falls back in scenario 2).
+//! tests show exactly (and that no step of any tuning falls back in scenario 2).
 
 use alloc_count::Counting;
 use quad_controller::build::{build_controller_with_delay, reference_for};
@@ -110,7 +110,11 @@ const SOLVES_PER_STEP: u64 = 4;
 /// included) without a fallback, so an MPC step allocates nothing.
 #[test]
 fn mpc_steps_allocate_nothing() {
-    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+    for tuning in [
+        Tuning::default_tuning(),
+        Tuning::paper(),
+        Tuning::tracking(),
+    ] {
         for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
             let counts = per_step(kind, &tuning, 1000, 0);
             for (k, &(a, f, fb)) in counts.iter().enumerate() {
@@ -148,7 +152,11 @@ fn clarabel_path_allocates_once_per_solve() {
 
 #[test]
 fn baseline_steps_do_not_allocate() {
-    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
+    for tuning in [
+        Tuning::default_tuning(),
+        Tuning::paper(),
+        Tuning::tracking(),
+    ] {
         for kind in [
             ControllerKind::Pid,
             ControllerKind::Lqr,

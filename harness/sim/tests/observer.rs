@@ -15,7 +15,15 @@ use quad_sim::{RunResult, Scenario, run_with};
 use std::sync::Arc;
 
 fn fly(kind: ControllerKind, scenario: Scenario, plant: &QuadParams) -> RunResult {
-    let tuning = Tuning::default_tuning();
+    fly_tuned(kind, scenario, plant, Tuning::default_tuning())
+}
+
+fn fly_tuned(
+    kind: ControllerKind,
+    scenario: Scenario,
+    plant: &QuadParams,
+    tuning: Tuning,
+) -> RunResult {
     let model = QuadParams::default();
     let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
@@ -133,6 +141,107 @@ fn mpc_dob_no_worse_than_the_best_baseline_in_scenario_2() {
         "mpc_dob {} vs best baseline {best}",
         r.metrics.iae
     );
+}
+
+/// Issue 10 item 6 under the `tracking` tuning (docs/design.md §5.8, §6b.8): `mpc_dob` below
+/// every baseline in both paper scenarios and at the scenario-1 target, zero enforced-bound
+/// violations and zero failed solves (measured 1.44e-5 / 0.0262 against LQR's 0.00059 /
+/// 0.0325). The scenario-2 target (0.025) is not reached: the ignored test below.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn tracking_mpc_dob_beats_every_baseline_and_meets_the_scenario_1_target() {
+    for scenario in [Scenario::One, Scenario::Two] {
+        let r = fly_tuned(
+            ControllerKind::MpcDob,
+            scenario,
+            &QuadParams::default(),
+            Tuning::tracking(),
+        );
+        let best = best_baseline(scenario);
+        let n = scenario.number();
+        assert_eq!(r.metrics.violations, 0, "scenario {n}");
+        assert_eq!(r.metrics.solver_failures, 0, "scenario {n}");
+        assert!(
+            r.metrics.iae <= best,
+            "scenario {n}: mpc_dob (tracking) {} vs best baseline {best}",
+            r.metrics.iae
+        );
+    }
+    let s1 = fly_tuned(
+        ControllerKind::MpcDob,
+        Scenario::One,
+        &QuadParams::default(),
+        Tuning::tracking(),
+    );
+    assert!(s1.metrics.iae <= 0.001, "scenario 1: {}", s1.metrics.iae);
+}
+
+/// Under `tracking` the mass range is flown more accurately than under `default` at its ends
+/// and middle, with zero violations and failed solves; it is not within twice its own nominal
+/// (1.44e-5, docs/design.md §6b.8), which the ignored test below names.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn tracking_flies_the_mass_range_better_than_default() {
+    let (lo, hi) = feasible_mass_range();
+    for f in [lo, 0.5 * (lo + hi), hi] {
+        let mut plant = QuadParams::default();
+        plant.m *= f;
+        let tracking = fly_tuned(
+            ControllerKind::MpcDob,
+            Scenario::One,
+            &plant,
+            Tuning::tracking(),
+        );
+        let default = fly(ControllerKind::MpcDob, Scenario::One, &plant);
+        let m = &tracking.metrics;
+        eprintln!(
+            "mass x{f}: tracking {} default {}",
+            m.iae, default.metrics.iae
+        );
+        assert!(
+            tracking.diverged.is_none(),
+            "mass x{f}: {:?}",
+            tracking.diverged
+        );
+        assert_eq!(m.violations, 0, "mass x{f}: enforced-bound violations");
+        assert_eq!(m.solver_failures, 0, "mass x{f}: failed solves");
+        assert!(
+            m.iae <= default.metrics.iae,
+            "mass x{f}: tracking {} above default {}",
+            m.iae,
+            default.metrics.iae
+        );
+    }
+}
+
+/// Known shortfall (issue 10 item 3 under `tracking`, docs/design.md §6b.8): the mass range
+/// within twice the tuning's own nominal IAE.
+#[test]
+#[ignore = "known shortfall: tracking's mass range against its 1.44e-5 nominal (docs/design.md §6b.8)"]
+fn tracking_within_twice_its_nominal_iae_over_the_feasible_mass_range() {
+    let nominal = fly_tuned(
+        ControllerKind::MpcDob,
+        Scenario::One,
+        &QuadParams::default(),
+        Tuning::tracking(),
+    );
+    let (lo, hi) = feasible_mass_range();
+    for f in [lo, 0.5 * (lo + hi), hi] {
+        let mut plant = QuadParams::default();
+        plant.m *= f;
+        let r = fly_tuned(
+            ControllerKind::MpcDob,
+            Scenario::One,
+            &plant,
+            Tuning::tracking(),
+        );
+        assert!(
+            r.metrics.iae <= 2.0 * nominal.metrics.iae,
+            "mass x{f}: IAE {} above twice the nominal {}",
+            r.metrics.iae,
+            nominal.metrics.iae
+        );
+    }
 }
 
 /// Known shortfall (issue 10 item 6, docs/design.md §5.6): measured `mpc_dob` 0.00201 / 0.0297

@@ -2,24 +2,35 @@
 //! return to the paper's scenario-1 reference and settle (position error under 2 cm over the
 //! last 5 s of a 30 s run) with zero enforced-bound violations and zero failed solves, from
 //! starts off it: 1 m of position and 0.5 m/s of velocity in each of 26 directions, the
-//! roll/pitch, yaw and body-rate corners, and combined starts.
+//! roll/pitch, yaw and body-rate corners, and combined starts; under the `default` and the
+//! `tracking` tuning.
 //!
-//! Release only, about 120 closed loops of 30 s (some 5 minutes on 2 cores):
+//! Release only, about 240 closed loops of 30 s (about 25 s on 2 cores):
 //! `cargo test --release -p quad-sim --test roa`.
 
 use quad_controller::controller::ControllerKind;
-use quad_sim::roa::{Perturbation, directions26, min_yaw_rate_violations, run};
+use quad_controller::tuning::Tuning;
+use quad_sim::roa::{Perturbation, directions26, min_yaw_rate_violations, run_tuned};
 
 const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
 
-/// Runs every start for both controllers; fails with the list of those that did not settle.
+/// The tunings with a region of attraction to keep: `default` and `tracking` (docs/design.md
+/// §5.8, §6b.8); `paper` has no joining reference and is the paper's controller.
+fn tunings() -> [Tuning; 2] {
+    [Tuning::default_tuning(), Tuning::tracking()]
+}
+
+/// Runs every start for both controllers under both tunings; fails with the list of those that
+/// did not settle.
 fn check(starts: &[Perturbation]) {
     let mut failed = Vec::new();
-    for kind in KINDS {
-        for p in starts {
-            let (v, _) = run(kind, p).expect("run");
-            if !v.settled() {
-                failed.push(format!("{} {p:?}: {v:?}", kind.name()));
+    for tuning in tunings() {
+        for kind in KINDS {
+            for p in starts {
+                let (v, _) = run_tuned(kind, &tuning, p).expect("run");
+                if !v.settled() {
+                    failed.push(format!("{:?} {} {p:?}: {v:?}", tuning.kind, kind.name()));
+                }
             }
         }
     }
@@ -126,10 +137,13 @@ fn yaw_rate_violations_of_the_full_corner_are_the_clairvoyant_floor() {
             0
         );
     }
-    for kind in KINDS {
-        let (v, _) = run(kind, &corner).expect("run");
-        assert_eq!(v.broken, format!("dpsi {floor}"), "{}: {v:?}", kind.name());
-        assert_eq!(v.violations, floor, "{}", kind.name());
+    for tuning in tunings() {
+        for kind in KINDS {
+            let (v, _) = run_tuned(kind, &tuning, &corner).expect("run");
+            let what = format!("{:?} {}", tuning.kind, kind.name());
+            assert_eq!(v.broken, format!("dpsi {floor}"), "{what}: {v:?}");
+            assert_eq!(v.violations, floor, "{what}");
+        }
     }
 }
 

@@ -617,7 +617,7 @@ mod tests {
                 tuning: Some("fast".into()),
                 ..Default::default()
             }),
-            "--tuning: unknown tuning `fast` (expected one of default, paper)"
+            "--tuning: unknown tuning `fast` (expected one of default, paper, tracking)"
         );
         assert_eq!(
             e(Overrides {
