@@ -194,13 +194,26 @@ impl AttitudeMpc {
         let hover = [model.hover_thrust(), 0.0, 0.0];
         let spread: Vec<Spread> = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
         let p_const = input_weight_hessian(tun, &spread, nv);
+        // The fast path: per (step, input) the box and the rate rows as two-sided rows.
+        let fast_rows: Vec<FastRow> = (0..nz)
+            .flat_map(|j| {
+                [0, 2].map(|k| FastRow {
+                    upper: 4 * j + k,
+                    lower: Some(4 * j + k + 1),
+                    slack: None,
+                })
+            })
+            .collect();
+        let fast = (solver == QpSolver::ActiveSet).then_some((nv, fast_rows.as_slice()));
         let mut me = Self {
             n,
             dt,
             model: *model,
             tun: *tun,
             // Placeholder data; replaced below by a representative problem before the solver
-            // is created, so its equilibration sees realistic magnitudes.
+            // is created, so its equilibration sees realistic magnitudes. With the fast path
+            // it builds no Clarabel either (that waits for a first fallback, docs/design.md
+            // §12.1), which saves most of the layer's set-up.
             qp: Qp::new(
                 "attitude",
                 dense_upper(nv, identity_upper(nv)),
@@ -208,7 +221,7 @@ impl AttitudeMpc {
                 a.clone(),
                 vec![1.0; m],
                 100,
-                None,
+                fast,
             )?,
             uref: vec![[0.0; 3]; n],
             bc: vec![[[0.0; 3]; 3]; n],
@@ -235,16 +248,6 @@ impl AttitudeMpc {
             r0.pos[0], r0.pos[1], r0.pos[2], r0.vel[0], r0.vel[1], r0.vel[2],
         ];
         me.prepare(x0, r0.eta, [0.0; 3], refs, [0.0; 3]);
-        // The fast path: per (step, input) the box and the rate rows as two-sided rows.
-        let fast_rows: Vec<FastRow> = (0..nz)
-            .flat_map(|j| {
-                [0, 2].map(|k| FastRow {
-                    upper: 4 * j + k,
-                    lower: Some(4 * j + k + 1),
-                    slack: None,
-                })
-            })
-            .collect();
         me.qp = Qp::new(
             "attitude",
             dense_upper(nv, me.qp.p.clone()),
@@ -252,7 +255,7 @@ impl AttitudeMpc {
             a,
             me.qp.b.clone(),
             100,
-            (solver == QpSolver::ActiveSet).then_some((nv, fast_rows.as_slice())),
+            fast,
         )?;
         Ok(me)
     }
