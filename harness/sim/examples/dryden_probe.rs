@@ -15,25 +15,17 @@
 //! `SAMPLED_FROM_RATE=1` with the first step from the measured rate; `TQ_SLACK=w` sets the
 //! torque layer's slack weight, `TQ_MARGIN=m` its angle-change margin.
 use quad_controller::build::{build_controller, reference_for};
-use quad_controller::controller::{ControllerKind, SolveStatus};
+use quad_controller::controller::ControllerKind;
 use quad_controller::reference::ReferenceConfig;
 use quad_controller::tuning::Tuning;
 use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
-use quad_sim::{DURATION, bounds_of, paper_bounds};
+use quad_sim::{DURATION, bounds_of, dryden_wind, paper_bounds, sample_of};
 use std::sync::Arc;
-use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW, Sample};
+use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
 
 const RUN_LENGTH: f64 = 25.0;
-
-fn dryden(seed: u64, sigma: f64) -> WindModel {
-    let mut w = WindModel::dryden_light(seed);
-    if let WindModel::Dryden { intensity, .. } = &mut w {
-        *intensity = [sigma, sigma, 0.5 * sigma];
-    }
-    w
-}
 
 /// IAE over 10 s, tail error, enforced violations and failed solves (as `tests/dryden.rs`).
 fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, usize, usize) {
@@ -74,7 +66,7 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
         ..Default::default()
     };
     let mut plant = Plant::new(model, start, WindModel::None, DEFAULT_MAX_STEP).expect("plant");
-    let mut wind = Wind::new(dryden(seed, sigma)).expect("wind");
+    let mut wind = Wind::new(dryden_wind(seed, sigma)).expect("wind");
     let dt = tuning.dt;
     let n = (RUN_LENGTH / dt).round() as usize;
     let mut samples = Vec::with_capacity(n);
@@ -108,20 +100,7 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
                 diag.d_hat[2]
             );
         }
-        samples.push(Sample {
-            t,
-            pos: y.pos,
-            pos_ref,
-            eta: y.eta,
-            thrust: cmd.thrust,
-            tau: cmd.tau,
-            phi_star: diag.phi_star,
-            theta_star: diag.theta_star,
-            tau_prime: Some(diag.tau_prime),
-            step_time: 0.0,
-            solver_failed: diag.attitude.status == SolveStatus::Failed
-                || diag.torque.status == SolveStatus::Failed,
-        });
+        samples.push(sample_of(t, &y, pos_ref, &cmd, &diag, 0.0));
         let w = if t < DURATION - 1e-9 {
             wind.velocity_at(t)
         } else {

@@ -66,14 +66,6 @@ fn run(kind: ControllerKind, sc: Scenario, plant: &QuadParams, opts: &RunOptions
     run_with_options(sc, c.as_mut(), &t, plant, &reference, opts).unwrap()
 }
 
-fn dryden(seed: u64, sigma: f64) -> WindModel {
-    let mut w = WindModel::dryden_light(seed);
-    if let WindModel::Dryden { intensity, .. } = &mut w {
-        *intensity = [sigma, sigma, 0.5 * sigma];
-    }
-    w
-}
-
 fn kinds() -> Vec<ControllerKind> {
     std::env::var("KINDS")
         .unwrap_or("mpc,mpc_dob".into())
@@ -118,7 +110,7 @@ fn main() {
                     let jobs: Vec<u64> = (1..=seeds).collect();
                     let res = par(&jobs, |&seed| {
                         let opts = RunOptions {
-                            wind: Some(dryden(seed, sigma)),
+                            wind: Some(quad_sim::dryden_wind(seed, sigma)),
                             ..RunOptions::default()
                         };
                         let r = run(kind, Scenario::One, &plant, &opts);
@@ -191,7 +183,7 @@ fn main() {
                 quad_plant::plant::DEFAULT_MAX_STEP,
             )
             .unwrap();
-            let mut w = quad_plant::Wind::new(dryden(seed, sigma)).unwrap();
+            let mut w = quad_plant::Wind::new(quad_sim::dryden_wind(seed, sigma)).unwrap();
             for k in 0..(len / t.dt).round() as usize {
                 let tk = k as f64 * t.dt;
                 let y = *p.state();

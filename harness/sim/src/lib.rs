@@ -69,6 +69,42 @@ impl Scenario {
     }
 }
 
+/// Dryden turbulence of the plant FMU's `wind_model = 4` scales with `sigma_u = sigma_v = sigma`
+/// and `sigma_w = sigma / 2` (docs/design.md §5.6, "Under Dryden turbulence").
+pub fn dryden_wind(seed: u64, sigma: f64) -> WindModel {
+    let mut w = WindModel::dryden_light(seed);
+    if let WindModel::Dryden { intensity, .. } = &mut w {
+        *intensity = [sigma, sigma, 0.5 * sigma];
+    }
+    w
+}
+
+/// The metrics' sample of one control step: the measured state `y` at `t`, the reference
+/// position, the command and what the controller reports of its step.
+pub fn sample_of(
+    t: f64,
+    y: &State,
+    pos_ref: [f64; 3],
+    cmd: &Wrench,
+    diag: &Diagnostics,
+    step_time: f64,
+) -> Sample {
+    Sample {
+        t,
+        pos: y.pos,
+        pos_ref,
+        eta: y.eta,
+        thrust: cmd.thrust,
+        tau: cmd.tau,
+        phi_star: diag.phi_star,
+        theta_star: diag.theta_star,
+        tau_prime: Some(diag.tau_prime),
+        step_time,
+        solver_failed: diag.attitude.status == SolveStatus::Failed
+            || diag.torque.status == SolveStatus::Failed,
+    }
+}
+
 /// The bounds a tuning enforces (violations are counted against these) ...
 pub fn bounds_of(tuning: &Tuning) -> Bounds {
     enforced_bounds(tuning)
@@ -279,20 +315,7 @@ pub fn run_with_options(
             diverged = Some((t, "non-finite command".into()));
             break;
         }
-        samples.push(Sample {
-            t,
-            pos: y.pos,
-            pos_ref: r.pos,
-            eta: y.eta,
-            thrust: cmd.thrust,
-            tau: cmd.tau,
-            phi_star: diag.phi_star,
-            theta_star: diag.theta_star,
-            tau_prime: Some(diag.tau_prime),
-            step_time,
-            solver_failed: diag.attitude.status == SolveStatus::Failed
-                || diag.torque.status == SolveStatus::Failed,
-        });
+        samples.push(sample_of(t, &y, r.pos, &cmd, &diag, step_time));
         let mut row = Row {
             t,
             pos: y.pos,

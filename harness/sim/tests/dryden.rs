@@ -12,15 +12,15 @@
 //! Release only, 320 closed loops of 25 s (both tunings): `cargo test --release -p quad-sim --test dryden`.
 
 use quad_controller::build::{build_controller, reference_for};
-use quad_controller::controller::{ControllerKind, SolveStatus};
+use quad_controller::controller::ControllerKind;
 use quad_controller::reference::ReferenceConfig;
 use quad_controller::tuning::Tuning;
 use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
-use quad_sim::{DURATION, bounds_of, paper_bounds};
+use quad_sim::{DURATION, bounds_of, dryden_wind, paper_bounds, sample_of};
 use std::sync::Arc;
-use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW, Sample};
+use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
 
 const SIGMAS: [f64; 4] = [0.5, 1.0, 1.5, 3.0];
 const SEEDS: u64 = 20;
@@ -32,14 +32,6 @@ struct Outcome {
     tail: f64,
     violations: usize,
     failures: usize,
-}
-
-fn dryden(seed: u64, sigma: f64) -> WindModel {
-    let mut w = WindModel::dryden_light(seed);
-    if let WindModel::Dryden { intensity, .. } = &mut w {
-        *intensity = [sigma, sigma, 0.5 * sigma];
-    }
-    w
 }
 
 /// One run: the turbulence as the plant's wind input up to `DURATION`, still air after it.
@@ -55,7 +47,7 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
     };
     let mut plant = Plant::new(model, start, WindModel::None, DEFAULT_MAX_STEP).unwrap();
     // Sampled every 0.01 s and held, as the plant's own Dryden profile is.
-    let mut wind = Wind::new(dryden(seed, sigma)).unwrap();
+    let mut wind = Wind::new(dryden_wind(seed, sigma)).unwrap();
     let dt = tuning.dt;
     let n = (RUN_LENGTH / dt).round() as usize;
     let mut samples = Vec::with_capacity(n);
@@ -63,20 +55,7 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
         let t = k as f64 * dt;
         let y = *plant.state();
         let (cmd, diag) = ctrl.step(t, &y);
-        samples.push(Sample {
-            t,
-            pos: y.pos,
-            pos_ref: reference.sample(t).pos,
-            eta: y.eta,
-            thrust: cmd.thrust,
-            tau: cmd.tau,
-            phi_star: diag.phi_star,
-            theta_star: diag.theta_star,
-            tau_prime: Some(diag.tau_prime),
-            step_time: 0.0,
-            solver_failed: diag.attitude.status == SolveStatus::Failed
-                || diag.torque.status == SolveStatus::Failed,
-        });
+        samples.push(sample_of(t, &y, reference.sample(t).pos, &cmd, &diag, 0.0));
         let w = if t < DURATION - 1e-9 {
             wind.velocity_at(t)
         } else {
