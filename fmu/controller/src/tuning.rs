@@ -531,4 +531,29 @@ mod tests {
         t.torque.dangle_margin = 1e-5;
         assert!(t.validate().is_ok());
     }
+
+    /// `tracking` is `default` with the sampled-angle options on (docs/design.md §6b.8), valid,
+    /// and reached by its name like the others.
+    #[test]
+    fn tracking_is_default_with_the_sampled_angle_options() {
+        let t = Tuning::tracking();
+        assert!(t.validate().is_ok());
+        assert_eq!(t.kind, TuningKind::Tracking);
+        assert_eq!(Tuning::of_kind(TuningKind::Tracking), t);
+        for k in TuningKind::ALL {
+            assert_eq!(TuningKind::from_name(k.name()), Some(k));
+        }
+        assert!(t.attitude.sampled_angles && t.attitude.first_step_from_rate);
+        assert_eq!(
+            (t.attitude.correction_lead, t.torque.dangle_margin),
+            (0.65, 1e-5)
+        );
+        let mut back = t;
+        back.kind = TuningKind::Default;
+        back.attitude.sampled_angles = false;
+        back.attitude.first_step_from_rate = false;
+        back.attitude.correction_lead = 0.0;
+        back.torque.dangle_margin = 0.0;
+        assert_eq!(back, Tuning::default_tuning());
+    }
 }
