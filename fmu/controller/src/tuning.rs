@@ -130,7 +130,7 @@ pub struct Tuning {
     /// position error to the tracked reference exceeds this (m); 0 never re-plans in flight.
     pub replan_err: f64,
     /// Hysteresis of the in-flight re-plan (m): after one, the next needs the error to have come
-    /// back below this first; in `[0, replan_err)`.
+    /// back below this first, or that join to have ended; in `[0, replan_err)`.
     pub replan_rearm: f64,
     /// Shortest time between two in-flight re-plans (s).
     pub replan_cooldown: f64,
@@ -479,7 +479,7 @@ impl quad_model::Fields for Tuning {
             "replan_rearm",
             "m",
             "",
-            "after an in-flight re-plan, the error must come back below this before the next (hysteresis)",
+            "after an in-flight re-plan, the error must come back below this, or the join end, before the next (hysteresis)",
             replan_rearm
         ),
         field!(

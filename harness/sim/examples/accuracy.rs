@@ -7,8 +7,8 @@
 //! ```
 //!
 //! Modes (each a closed loop of the docs/design.md §7 protocol, IAE printed):
-//! `SAMPLED_LEAD=x` flies sampled angles with correction lead `x` (docs/design.md §5.8); the
-//! forced-angle modes are meant for the paper's form (planned angles held over their step).
+//! The tuning comes from the environment (`TUNING=tracking`, `SAMPLED_LEAD=x`, ...:
+//! `quad_sim::probe_tuning`); the forced-angle modes are meant for the paper's form (planned angles held over their step).
 //!
 //! - `normal`: the shipped controller; also the torque layer's tracking error of the planned
 //!   angle it aims at (`eta(k+1)` against `phi*_k(k+1)`) and of the flat reference angles.
@@ -22,7 +22,7 @@
 use quad_controller::build::reference_for;
 use quad_controller::ctc::ctc_torque;
 use quad_controller::mpc::TwoLayerMpc;
-use quad_controller::{Controller, ReferenceConfig, Tuning};
+use quad_controller::{Controller, ReferenceConfig};
 use quad_model::kinematics::eta_dot_from_omega;
 use quad_model::{QuadParams, State, Wrench};
 use quad_plant::Plant;
@@ -47,18 +47,11 @@ fn main() {
             .map(str::to_string)
             .to_vec(),
     };
-    let mut tuning = Tuning::default_tuning();
-    // SAMPLED_LEAD=x: sampled angles with correction lead x (docs/design.md §5.8).
-    if let Some(lead) = std::env::var("SAMPLED_LEAD")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        tuning.attitude.sampled_angles = true;
-        tuning.attitude.correction_lead = lead;
-        // SAMPLED_FROM_RATE=1: the first step's mean angle from the measured rate.
-        tuning.attitude.first_step_from_rate =
-            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
-    }
+    // TUNING, PROBE_SET, SAMPLED_LEAD, ... (`quad_sim::probe_tuning`).
+    let tuning = quad_sim::probe_tuning().unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
     let model = QuadParams::default();
     let reference = match reference_for(&tuning, &model, ReferenceConfig::default()) {
         Ok(r) => Arc::new(r),

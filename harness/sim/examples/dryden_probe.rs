@@ -11,13 +11,11 @@
 //! planned angles, `tau'`, thrust, estimate and position error every 0.1 s from 10 s on
 //! (`FROM=t` to start elsewhere); every enforced bound a seed breaks, by name; `VIOL=1`
 //! also every sample near the torque layer's angle-change bound (realised, predicted, least).
-//! `SAMPLED_LEAD=x` flies sampled angles with correction lead `x` (docs/design.md §5.8),
-//! `SAMPLED_FROM_RATE=1` with the first step from the measured rate; `TQ_SLACK=w` sets the
-//! torque layer's slack weight, `TQ_MARGIN=m` its angle-change margin.
+//! The tuning comes from the environment (`TUNING=tracking`, `PROBE_SET=replan_err=0.2`,
+//! `SAMPLED_LEAD=x`, ...: `quad_sim::probe_tuning`).
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::ControllerKind;
 use quad_controller::reference::ReferenceConfig;
-use quad_controller::tuning::Tuning;
 use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
@@ -29,31 +27,11 @@ const RUN_LENGTH: f64 = 25.0;
 
 /// IAE over 10 s, tail error, enforced violations and failed solves (as `tests/dryden.rs`).
 fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, usize, usize) {
-    let mut tuning = Tuning::default_tuning();
-    // SAMPLED_LEAD=x: sampled angles with correction lead x (docs/design.md §5.8).
-    if let Some(lead) = std::env::var("SAMPLED_LEAD")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        tuning.attitude.sampled_angles = true;
-        tuning.attitude.correction_lead = lead;
-        // SAMPLED_FROM_RATE=1: the first step's mean angle from the measured rate.
-        tuning.attitude.first_step_from_rate =
-            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
-    }
-    if let Some(w) = std::env::var("TQ_SLACK")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        tuning.slack_weight = w;
-    }
-    // TQ_MARGIN=m: the torque layer's angle-change margin (`TorqueTuning::dangle_margin`).
-    if let Some(m) = std::env::var("TQ_MARGIN")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        tuning.torque.dangle_margin = m;
-    }
+    // TUNING, PROBE_SET, SAMPLED_LEAD, ... (`quad_sim::probe_tuning`).
+    let tuning = quad_sim::probe_tuning().unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
     let model = QuadParams::default();
     let reference = Arc::new(
         reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference designs"),

@@ -4,37 +4,14 @@
 //! attitude, rate and combined starts, rates first).
 
 use quad_controller::controller::ControllerKind;
-use quad_controller::tuning::Tuning;
 use quad_sim::roa::{Perturbation, directions26, run_tuned};
 
 fn show(kind: ControllerKind, p: &Perturbation) -> bool {
-    // ROA_SET="name=value,...": tuning fields changed from the default (quad_model::Fields).
-    let mut t = Tuning::default_tuning();
-    if let Ok(set) = std::env::var("ROA_SET") {
-        for kv in set.split(',').filter(|s| !s.is_empty()) {
-            let (k, v) = kv.split_once('=').expect("name=value");
-            let (f, i) = <Tuning as quad_model::Fields>::find(k).expect("field");
-            (f.setter(i))(&mut t, v.parse().expect("number"));
-        }
-    }
-    // SAMPLED_LEAD=x: sampled angles with correction lead x, SAMPLED_FROM_RATE=1 with the first
-    // step from the measured rate (docs/design.md §5.8; not FMU parameters).
-    if let Some(lead) = std::env::var("SAMPLED_LEAD")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        t.attitude.sampled_angles = true;
-        t.attitude.correction_lead = lead;
-        t.attitude.first_step_from_rate =
-            std::env::var("SAMPLED_FROM_RATE").is_ok_and(|v| v == "1");
-    }
-    // TQ_MARGIN=m: the torque layer's angle-change margin (`TorqueTuning::dangle_margin`).
-    if let Some(m) = std::env::var("TQ_MARGIN")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-    {
-        t.torque.dangle_margin = m;
-    }
+    // The tuning from TUNING, PROBE_SET, SAMPLED_LEAD, ... (`quad_sim::probe_tuning`).
+    let t = quad_sim::probe_tuning().unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
     let (v, r) = run_tuned(kind, &t, p).expect("run");
     let d = r.diverged.as_ref().map_or(String::new(), |d| d.1.clone());
     if let Ok(every) = std::env::var("ROA_TRACE") {

@@ -79,6 +79,56 @@ pub fn dryden_wind(seed: u64, sigma: f64) -> WindModel {
     w
 }
 
+/// The tuning a probe example flies (`examples/roa`, `dryden_probe`, `accuracy`), read from the
+/// environment so a change can be measured before it becomes a tuning:
+/// `TUNING=name` (default `default`), `PROBE_SET="field=value,..."` over the FMU parameters
+/// (`quad_model::Fields`), and the options that are not FMU parameters: `SAMPLED_LEAD=x`
+/// (sampled angles with correction lead `x`, docs/design.md §5.8), `SAMPLED_FROM_RATE=1|0` (its
+/// first step from the measured rate), `TQ_SLACK=w` (the torque layer's slack weight) and
+/// `TQ_MARGIN=m` (its angle-change margin). A malformed value is an error naming it.
+pub fn probe_tuning() -> Result<Tuning, String> {
+    use quad_controller::tuning::TuningKind;
+    let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
+    let number = |name: &str| -> Result<Option<f64>, String> {
+        var(name)
+            .map(|v| v.parse::<f64>().map_err(|e| format!("{name}={v}: {e}")))
+            .transpose()
+    };
+    let kind = match var("TUNING") {
+        Some(n) => {
+            TuningKind::from_name(&n).ok_or_else(|| format!("TUNING={n}: no such tuning"))?
+        }
+        None => TuningKind::Default,
+    };
+    let mut t = Tuning::of_kind(kind);
+    if let Some(set) = var("PROBE_SET") {
+        for kv in set.split(',').filter(|s| !s.is_empty()) {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| format!("PROBE_SET: {kv:?} is not name=value"))?;
+            let (f, i) = <Tuning as quad_model::Fields>::find(k)
+                .ok_or_else(|| format!("PROBE_SET: no tuning field {k:?}"))?;
+            let v: f64 = v.parse().map_err(|e| format!("PROBE_SET: {k}={v}: {e}"))?;
+            (f.setter(i))(&mut t, v);
+        }
+    }
+    if let Some(lead) = number("SAMPLED_LEAD")? {
+        t.attitude.sampled_angles = true;
+        t.attitude.correction_lead = lead;
+    }
+    if let Some(v) = var("SAMPLED_FROM_RATE") {
+        t.attitude.first_step_from_rate = v == "1";
+    }
+    if let Some(w) = number("TQ_SLACK")? {
+        t.slack_weight = w;
+    }
+    if let Some(m) = number("TQ_MARGIN")? {
+        t.torque.dangle_margin = m;
+    }
+    t.validate().map_err(|e| format!("probe tuning: {e}"))?;
+    Ok(t)
+}
+
 /// The metrics' sample of one control step: the measured state `y` at `t`, the reference
 /// position, the command and what the controller reports of its step.
 pub fn sample_of(

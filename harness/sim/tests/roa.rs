@@ -10,7 +10,7 @@
 
 use quad_controller::controller::ControllerKind;
 use quad_controller::tuning::Tuning;
-use quad_sim::roa::{Perturbation, directions26, min_yaw_rate_violations, run_tuned};
+use quad_sim::roa::{Perturbation, SETTLE_ERR, directions26, min_yaw_rate_violations, run_tuned};
 
 const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
 
@@ -143,30 +143,37 @@ fn yaw_rate_violations_of_the_full_corner_are_the_clairvoyant_floor() {
             let what = format!("{:?} {}", tuning.kind, kind.name());
             assert_eq!(v.broken, format!("dpsi {floor}"), "{what}: {v:?}");
             assert_eq!(v.violations, floor, "{what}");
+            // Apart from the floor it settles (it ended 0.27 m off before the re-arming of
+            // docs/region-of-attraction.md).
+            assert!(
+                v.failures == 0 && v.diverged.is_none() && v.complete && v.late_max < SETTLE_ERR,
+                "{what}: {v:?}"
+            );
         }
     }
 }
 
-/// Known shortfall (docs/region-of-attraction.md): the full yaw offset together with the full
-/// body rates does not settle yet (measured: with roll and pitch 5 deg, yaw 10 deg and rates 10
-/// deg/s, 6 samples break the yaw-rate bound, the clairvoyant floor of the test above, and the
-/// position is 0.27 m off after 30 s, which is not; with 1 m and 0.5 m/s along the diagonal,
-/// yaw 10 deg and rates 10 deg/s, no bound is broken and the position is 0.30 m off).
+/// The full yaw offset together with the full body rates, along the diagonal with 1 m and 0.5
+/// m/s (no bound needs breaking): settles. It used to end 0.30 m off in the two layers' own
+/// cycle, never re-armed for an in-flight re-plan (docs/region-of-attraction.md, "Re-arming").
 #[test]
-#[ignore = "known shortfall: full yaw offset with full body rates (docs/region-of-attraction.md)"]
-fn full_yaw_with_full_rates() {
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn full_yaw_with_full_rates_and_diagonal_offsets() {
     let c = 1.0 / 3f64.sqrt();
     check(&[
-        Perturbation {
-            deta_deg: [5.0, 5.0, 10.0],
-            dw_deg: [10.0; 3],
-            ..Default::default()
-        },
         Perturbation {
             dp: [c; 3],
             dv: [0.5 * c; 3],
             deta_deg: [0.0, 0.0, 10.0],
             dw_deg: [10.0; 3],
+        },
+        Perturbation {
+            dp: [c; 3],
+            dv: [0.5 * c; 3],
+            // Roll and pitch at their 5 deg too, with the rates signed so that the yaw rate
+            // (9.1 deg/s) is inside its bound and the floor is zero.
+            deta_deg: [-5.0, 5.0, -10.0],
+            dw_deg: [-10.0, -10.0, -10.0],
         },
     ]);
 }

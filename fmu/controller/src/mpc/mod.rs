@@ -196,7 +196,8 @@ impl TwoLayerMpc {
     /// docs/design.md §4.6: at the first step, a join from a start off the reference (and a yaw
     /// join from a yaw off it); in flight, a join from the current state once the position error
     /// to the tracked reference passes `replan_err`, at most once per `replan_cooldown`, and
-    /// again only after the vehicle came back within `replan_rearm` of the base reference.
+    /// again only after the vehicle came back within `replan_rearm` of the base reference or
+    /// the last join ended.
     fn maybe_join(&mut self, t: f64, y: &State, eta_dot: [f64; 3], d_hat: [f64; 3]) {
         let dist = |r: &RefSample| {
             (0..3)
@@ -213,7 +214,13 @@ impl TwoLayerMpc {
         if self.tuning.replan_err <= 0.0 {
             return;
         }
-        if !self.armed && dist(&self.track.base().sample(t)) < self.tuning.replan_rearm {
+        // Re-armed by coming back near the base reference, or by the join having faded out: an
+        // error still above `replan_err` then is the two layers' own cycle, which no join of
+        // the past is correcting (docs/region-of-attraction.md, "Re-arming").
+        let join_over = self.track.join().is_none_or(|j| t >= j.end());
+        if !self.armed
+            && (join_over || dist(&self.track.base().sample(t)) < self.tuning.replan_rearm)
+        {
             self.armed = true;
         }
         if self.armed
