@@ -1,10 +1,11 @@
 //! Region-of-attraction probe (docs/region-of-attraction.md): one 30 s run per line of
 //! arguments `kind dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr` (m, m/s, deg, deg/s),
-//! or `grid [pos|vel|corners]` for the acceptance grid of `tests/roa.rs` (`corners`: the
-//! attitude, rate and combined starts, rates first).
+//! or `grid [pos|vel|corners|combined]` for the acceptance grid of `tests/roa.rs` (`corners`: the
+//! attitude, rate and combined starts, rates first; `combined`: `COMBINED=n,seed` random starts
+//! at the set's full magnitudes, `roa::combined_full_starts`).
 
 use quad_controller::controller::ControllerKind;
-use quad_sim::roa::{Perturbation, directions26, run_tuned};
+use quad_sim::roa::{Perturbation, combined_full_starts, directions26, run_tuned};
 
 fn show(kind: ControllerKind, p: &Perturbation) -> bool {
     // The tuning from TUNING, PROBE_SET, SAMPLED_LEAD, ... (`quad_sim::probe_tuning`).
@@ -60,6 +61,22 @@ fn main() {
         let what = args.get(1).map_or("all", String::as_str);
         let mut ok = 0;
         let mut n = 0;
+        if what == "combined" {
+            // COMBINED=n[,seed]: n starts at full magnitude, combined (roa::combined_full_starts).
+            let spec = std::env::var("COMBINED").unwrap_or_else(|_| "40,1".into());
+            let (count, seed) = spec.split_once(',').unwrap_or((&spec, "1"));
+            let count: usize = count.parse().expect("COMBINED: count");
+            let seed: u64 = seed.parse().expect("COMBINED: seed");
+            let tuning = quad_sim::probe_tuning().expect("tuning");
+            for p in combined_full_starts(&tuning, count, seed) {
+                for kind in kinds {
+                    n += 1;
+                    ok += usize::from(show(kind, &p));
+                }
+            }
+            println!("{ok}/{n} settled");
+            return;
+        }
         if what == "corners" {
             // The starts of tests/roa.rs `attitude_and_rate_corners_and_combined_starts`.
             let c = 1.0 / 3f64.sqrt();

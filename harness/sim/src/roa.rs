@@ -178,3 +178,52 @@ pub fn min_yaw_rate_violations(tuning: &Tuning, eta: [f64; 3], omega: [f64; 3]) 
     }
     count
 }
+
+/// `n` starts at the full magnitudes of the start set, combined (docs/region-of-attraction.md,
+/// "Combined starts at full magnitude"): 1 m of position and 0.5 m/s of velocity in uniformly
+/// random directions, roll and pitch ±5°, yaw ±10°, each body rate ±10 °/s, signs at random.
+/// Starts whose Euler-angle rates already break an enforced per-step angle bound of `tuning`
+/// (as the yaw-floor corner does) are skipped, so no start has a clairvoyant violation floor
+/// above zero. Seeded (xorshift64*): the same `seed` gives the same starts.
+pub fn combined_full_starts(tuning: &Tuning, n: usize, seed: u64) -> Vec<Perturbation> {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        // 53 random bits in [0, 1).
+        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut direction = || loop {
+        let v = [(); 3].map(|_| 2.0 * uniform() - 1.0);
+        let r = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if r > 0.1 && r <= 1.0 {
+            break v.map(|c| c / r);
+        }
+    };
+    let q = &tuning.torque;
+    let per_step = [q.dangle_max, q.dangle_max, q.dpsi_max];
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let dp = direction();
+        let dv = direction().map(|c| 0.5 * c);
+        let mut sign = [0.0; 6];
+        for s in &mut sign {
+            *s = if direction()[0] < 0.0 { -1.0 } else { 1.0 };
+        }
+        let p = Perturbation {
+            dp,
+            dv,
+            deta_deg: [5.0 * sign[0], 5.0 * sign[1], 10.0 * sign[2]],
+            dw_deg: [10.0 * sign[3], 10.0 * sign[4], 10.0 * sign[5]],
+        };
+        let rates = quad_model::kinematics::eta_dot_from_omega(
+            p.deta_deg.map(|v| v * DEG),
+            p.dw_deg.map(|v| v * DEG),
+        );
+        if (0..3).all(|i| rates[i].abs() * tuning.dt <= per_step[i]) {
+            out.push(p);
+        }
+    }
+    out
+}
