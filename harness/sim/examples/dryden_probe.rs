@@ -190,8 +190,10 @@ fn main() {
         "{} sigma_u {sigma}: mean IAE {mean:.4}, oscillating {osc:?}, {bad:?}",
         kind.name()
     );
+    // ALL=1: every seed, not only the oscillating ones.
+    let all = std::env::var("ALL").is_ok_and(|v| v == "1");
     for (k, o) in &out {
-        if osc.contains(k) {
+        if all || osc.contains(k) {
             println!("  seed {k}: IAE {:.4} tail {:.4} m", o.0, o.1);
         }
     }
