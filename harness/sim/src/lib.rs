@@ -85,7 +85,7 @@ pub fn dryden_wind(seed: u64, sigma: f64) -> WindModel {
 /// (`quad_model::Fields`), and the options that are not FMU parameters: `SAMPLED_LEAD=x`
 /// (sampled angles with correction lead `x`, docs/design.md §5.8), `SAMPLED_FROM_RATE=1|0` (its
 /// first step from the measured rate), `TQ_SLACK=w` (the torque layer's slack weight) and
-/// `TQ_MARGIN=m` (its angle-change margin). A malformed value is an error naming it.
+/// `TQ_MARGIN=m` (its angle-change margin), `ATT_NP=n` (the attitude horizon). A malformed value is an error naming it.
 pub fn probe_tuning() -> Result<Tuning, String> {
     use quad_controller::tuning::TuningKind;
     let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
@@ -124,6 +124,14 @@ pub fn probe_tuning() -> Result<Tuning, String> {
     }
     if let Some(m) = number("TQ_MARGIN")? {
         t.torque.dangle_margin = m;
+    }
+    let count = |name: &str| -> Result<Option<usize>, String> {
+        var(name)
+            .map(|v| v.parse::<usize>().map_err(|e| format!("{name}={v}: {e}")))
+            .transpose()
+    };
+    if let Some(n) = count("ATT_NP")? {
+        t.attitude.np = n;
     }
     t.validate().map_err(|e| format!("probe tuning: {e}"))?;
     Ok(t)
