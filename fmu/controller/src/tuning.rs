@@ -107,6 +107,20 @@ pub struct TorqueTuning {
     /// bound exactly breaks it by that much (docs/design.md §5.8). 0 in both tunings.
     #[serde(default)]
     pub dangle_margin: f64,
+    /// Terminal cost of roll and pitch from the discrete Riccati equation (docs/design.md §6.5):
+    /// 0 keeps `qtx`; a value `r > 0` replaces their terminal angle and rate weights by the
+    /// cost-to-go `[e_eta; e_rate]' P [e_eta; e_rate]` (cross term included) of the axis's ZOH
+    /// double integrator under the LQR with the stage weights `qx` (angle, rate) and the input
+    /// weight `r` (`qdu` is not in it; 0 in `default`). Why: the 80 ms horizon cannot see that
+    /// braking a 10 °/s rate within `taup_max` takes 0.6 s, so it chases each new target at its
+    /// bound and overshoots (docs/region-of-attraction.md, "Tried and rejected"). A large `r` is
+    /// the cost of a slow linear law that stays within `tau'` (at 86 its gain gives `taup_max`
+    /// for a 5° error), whose `P` values the horizon's end by the braking still to come. Off in
+    /// every tuning: measured with `examples/torque_probe` at 40 it removes the no-join cycle and
+    /// the Dryden 1.5 m/s cycles but costs the nominal tracking (scenario 2 `mpc_dob` 0.0297 ->
+    /// 0.070, scenario 1 0.0020 -> 0.0032).
+    #[serde(default)]
+    pub terminal_lqr_qu: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -186,6 +200,7 @@ impl Tuning {
                 taup_max: table1::TAUP_MAX_DEG * DEG,
                 dtaup_max: table1::DTAUP_MAX_DEG * DEG,
                 dangle_margin: 0.0,
+                terminal_lqr_qu: 0.0,
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
@@ -316,6 +331,12 @@ impl Tuning {
         if !(m.is_finite() && (0.0..0.1).contains(&m)) {
             return Err(format!(
                 "torque-layer angle-change margin {m} must be finite and in [0, 0.1)"
+            ));
+        }
+        let r = self.torque.terminal_lqr_qu;
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(format!(
+                "torque-layer terminal LQR input weight {r} must be finite and >= 0 (0: off)"
             ));
         }
         if a.first_step_from_rate && !a.sampled_angles {
@@ -530,6 +551,35 @@ mod tests {
         }
         t.torque.dangle_margin = 1e-5;
         assert!(t.validate().is_ok());
+    }
+
+    /// The torque layer's terminal LQR option (docs/design.md §6.5) is off in every tuning and
+    /// validated: finite and >= 0.
+    #[test]
+    fn terminal_lqr_option_is_off_and_validated() {
+        for k in TuningKind::ALL {
+            assert_eq!(
+                Tuning::of_kind(k).torque.terminal_lqr_qu,
+                0.0,
+                "{}",
+                k.name()
+            );
+        }
+        let mut t = Tuning::default_tuning();
+        for r in [-1.0, f64::NAN, f64::INFINITY] {
+            t.torque.terminal_lqr_qu = r;
+            assert!(t.validate().is_err(), "terminal_lqr_qu {r}");
+        }
+        for r in [0.0, 0.015, 40.0] {
+            t.torque.terminal_lqr_qu = r;
+            assert!(t.validate().is_ok(), "terminal_lqr_qu {r}");
+        }
+        // A tuning saved before the field existed reads as off.
+        let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
+        let old = json.replace(",\"terminal_lqr_qu\":0.0", "");
+        assert_ne!(old, json);
+        let back: Tuning = serde_json::from_str(&old).unwrap();
+        assert_eq!(back, Tuning::default_tuning());
     }
 
     /// `tracking` is `default` with the sampled-angle options on (docs/design.md §6b.8), valid,

@@ -15,7 +15,12 @@
 //!
 //! Cost per axis: `sum_{s=1}^{Np-1} qx_eta e_eta(s)^2 + qx_rate e_rate(s)^2` + the same with `Qtx`
 //! at `s = Np`, `+ sum_{s=0}^{Np-1} Qu (tau'_s - tau'_ref,s)^2 + Qdu (tau'_s - tau'_{s-1})^2`,
-//! plus `slack_weight` times the sum of the slacks (an exact L1 penalty).
+//! plus `slack_weight` times the sum of the slacks (an exact L1 penalty). With
+//! `TorqueTuning::terminal_lqr_qu` (off in every tuning) the terminal term of roll and pitch is
+//! instead the full quadratic `[e_eta; e_rate]' P [e_eta; e_rate]` at `s = Np`, `P` the DARE
+//! cost-to-go of the axis (cross term included): the 80 ms horizon cannot see that braking a
+//! 10 °/s angle rate at `taup_max` takes 0.6 s (docs/region-of-attraction.md, "Tried and
+//! rejected"), and a slow LQR's cost-to-go values the end state by what stopping costs.
 //! Constraints: `|tau'| <= taup_max` and `|tau'_s - tau'_{s-1}| <= dtaup_max` hard (the first
 //! against the `tau'` applied at the previous sample, 0 at the start); the per-step angle change
 //! (`dangle_max` for roll and pitch, `dpsi_max` for yaw, the first against the measured angle)
@@ -50,10 +55,29 @@ struct Axis {
     qr: f64,
     qta: f64,
     qtr: f64,
+    /// Weight of the terminal cross term `2 e_eta e_rate` (`terminal_lqr_qu`; 0 otherwise).
+    qtc: f64,
     qu: f64,
     qdu: f64,
     plan: Vec<f64>,
     prev: f64,
+}
+
+/// Terminal weights `(P11, P22, P12)` of one axis: the DARE solution of its ZOH double
+/// integrator with the stage weights `qa`, `qr` and the input weight `r`
+/// (`TorqueTuning::terminal_lqr_qu`). `x'Px` is the cost-to-go of the LQR law from the state at
+/// `s = Np` (its own stage term included), so with `r = Qu` and no active bound the QP's first
+/// input is the LQR's (tested below); a larger `r` values the end state by the cost of a slower
+/// law that stays within the `tau'` bound.
+fn terminal_lqr(dt: f64, qa: f64, qr: f64, r: f64) -> Result<(f64, f64, f64), ControllerError> {
+    use nalgebra::DMatrix;
+    let a = DMatrix::from_row_slice(2, 2, &[1.0, dt, 0.0, 1.0]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.5 * dt * dt, dt]);
+    let q = DMatrix::from_row_slice(2, 2, &[qa, 0.0, 0.0, qr]);
+    let rm = DMatrix::from_element(1, 1, r);
+    let sol = crate::riccati::solve_dare(&a, &b, &q, &rm)
+        .map_err(|e| ControllerError::Config(format!("torque-layer terminal LQR: {e}")))?;
+    Ok((sol.p[(0, 0)], sol.p[(1, 1)], sol.p[(0, 1)]))
 }
 
 pub struct TorqueMpc {
@@ -128,8 +152,13 @@ impl TorqueMpc {
             }
             let qa = tun.qx[ax];
             let qr = tun.qx[3 + ax];
-            let qta = tun.qtx[ax];
-            let qtr = tun.qtx[3 + ax];
+            // Roll and pitch only: the horizontal cycle is theirs, and the yaw keeps its
+            // printed terminal weights (its clairvoyant floor, docs/region-of-attraction.md).
+            let (qta, qtr, qtc) = if bounded && tun.terminal_lqr_qu > 0.0 {
+                terminal_lqr(dt, qa, qr, tun.terminal_lqr_qu)?
+            } else {
+                (tun.qtx[ax], tun.qtx[3 + ax], 0.0)
+            };
             let qu = tun.qu[ax];
             let qdu = tun.qdu[ax];
             // Constant Hessian of J (P = 2 H in the 1/2 z'Pz form).
@@ -144,6 +173,11 @@ impl TorqueMpc {
                         let gr_j = if j < s { dt } else { 0.0 };
                         h +=
                             wa * g_eta[(s - 1) * n + i] * g_eta[(s - 1) * n + j] + wr * gr_i * gr_j;
+                        // Only with the option, so the default Hessian is bitwise the old one.
+                        if s == n && qtc != 0.0 {
+                            h += qtc
+                                * (g_eta[(s - 1) * n + i] * gr_j + gr_i * g_eta[(s - 1) * n + j]);
+                        }
                     }
                     if i == j {
                         h += qu + if j + 1 < n { 2.0 * qdu } else { qdu };
@@ -211,6 +245,7 @@ impl TorqueMpc {
                 qr,
                 qta,
                 qtr,
+                qtc,
                 qu,
                 qdu,
                 plan: vec![0.0; n],
@@ -250,6 +285,9 @@ impl TorqueMpc {
                 let e_eta = inp.eta0 + s as f64 * dt * inp.rate0 - inp.eta_ref[s - 1];
                 let e_rate = inp.rate0 - inp.rate_ref[s - 1];
                 g += wa * g_eta[(s - 1) * n + r] * e_eta + wr * dt * e_rate;
+                if s == n && a.qtc != 0.0 {
+                    g += a.qtc * (g_eta[(s - 1) * n + r] * e_rate + dt * e_eta);
+                }
             }
             a.qp.q[r] = 2.0 * g;
         }
@@ -371,11 +409,19 @@ mod tests {
 
     /// The constant Hessian and the gradient reproduce the cost evaluated by simulating the
     /// double integrator (`J(z) - J(0) = 1/2 z'Pz + q'z` over `tau'`, slacks at zero), and the
-    /// constraint rows give the simulated angles and angle changes.
+    /// constraint rows give the simulated angles and angle changes; also with the terminal LQR
+    /// cost and its cross term (`terminal_lqr_qu`).
     #[test]
     fn condensed_cost_and_rows_match_simulation() {
+        for lqr_qu in [0.0, 5.0] {
+            condensed_cost_and_rows_match_simulation_with(lqr_qu);
+        }
+    }
+
+    fn condensed_cost_and_rows_match_simulation_with(lqr_qu: f64) {
         let mut tun = crate::tuning::Tuning::default_tuning().torque;
         tun.qdu = [0.2, 0.3, 0.4];
+        tun.terminal_lqr_qu = lqr_qu;
         let dt = 0.01;
         let mut mpc = TorqueMpc::new(&tun, dt, 1e4, QpSolver::default()).unwrap();
         let n = tun.np;
@@ -407,12 +453,14 @@ mod tests {
                     e = e_new;
                     r += dt * z[s];
                     etas.push(e);
-                    let (wa, wr) = if s + 1 == n {
-                        (a.qta, a.qtr)
+                    let (wa, wr, wc) = if s + 1 == n {
+                        (a.qta, a.qtr, a.qtc)
                     } else {
-                        (a.qa, a.qr)
+                        (a.qa, a.qr, 0.0)
                     };
-                    j += wa * (e - eta_ref[s]).powi(2) + wr * (r - rate_ref[s]).powi(2);
+                    j += wa * (e - eta_ref[s]).powi(2)
+                        + wr * (r - rate_ref[s]).powi(2)
+                        + 2.0 * wc * (e - eta_ref[s]) * (r - rate_ref[s]);
                 }
                 (j, etas, changes)
             };
@@ -428,12 +476,20 @@ mod tests {
                     let e_eta = inp.eta0 + s as f64 * dt * inp.rate0 - eta_ref[s - 1];
                     let e_rate = inp.rate0 - rate_ref[s - 1];
                     v += wa * mpc.g_eta[(s - 1) * n + r] * e_eta + wr * dt * e_rate;
+                    if s == n {
+                        v += a.qtc * (mpc.g_eta[(s - 1) * n + r] * e_rate + dt * e_eta);
+                    }
                 }
                 *gr = 2.0 * v;
             }
             assert!(
                 (0..n).all(|r| (g[r] - a.qp.q[r]).abs() < 1e-12),
                 "axis {ax}: q differs from the gradient of the data"
+            );
+            assert_eq!(
+                a.qtc != 0.0,
+                lqr_qu > 0.0 && ax < 2,
+                "axis {ax}: the cross term is the option's, on roll and pitch"
             );
             let (j0, eta0s, ch0) = cost(&vec![0.0; n]);
             let z: Vec<f64> = (0..n).map(|k| 0.2 * ((3 * k + ax) as f64).sin()).collect();
@@ -489,9 +545,12 @@ mod tests {
         // docs/design.md §12.1: the fast path drops the slack variables and treats the angle and
         // angle-change rows as exact L1 soft rows; from states far enough off that those rows
         // are violated at the optimum it must give Clarabel's plan.
+        let mut lqr = crate::tuning::Tuning::default_tuning();
+        lqr.torque.terminal_lqr_qu = 40.0;
         for tuning in [
             crate::tuning::Tuning::default_tuning(),
             crate::tuning::Tuning::paper(),
+            lqr,
         ] {
             let tun = tuning.torque;
             let n = tun.np;
@@ -563,6 +622,63 @@ mod tests {
                 "{:?}: soft rows active in only {soft_active} of {cases} QPs",
                 tuning.kind
             );
+        }
+    }
+
+    /// With the terminal LQR cost at the layer's own input weight (`terminal_lqr_qu = Qu`, `Qdu
+    /// = 0`) and no bound active, the finite-horizon QP is the infinite-horizon LQR problem: its
+    /// first input is `-K x0`. Off, the printed `Qtx` gives another input.
+    #[test]
+    fn terminal_lqr_cost_makes_the_first_input_the_lqr_law() {
+        use nalgebra::DMatrix;
+        let dt = 0.01;
+        let base = crate::tuning::Tuning::default_tuning().torque;
+        assert_eq!(base.qdu, [0.0; 3]);
+        let n = base.np;
+        let zeros = vec![0.0; n];
+        let (eta0, rate0) = (1e-4, 1e-3);
+        for ax in 0..2 {
+            let (qa, qr, r) = (base.qx[ax], base.qx[3 + ax], base.qu[ax]);
+            let sol = crate::riccati::solve_dare(
+                &DMatrix::from_row_slice(2, 2, &[1.0, dt, 0.0, 1.0]),
+                &DMatrix::from_row_slice(2, 1, &[0.5 * dt * dt, dt]),
+                &DMatrix::from_row_slice(2, 2, &[qa, 0.0, 0.0, qr]),
+                &DMatrix::from_element(1, 1, r),
+            )
+            .unwrap();
+            let u_lqr = -(sol.k[(0, 0)] * eta0 + sol.k[(0, 1)] * rate0);
+            // Small enough that no bound is near: |u| well inside taup_max and the rate window.
+            assert!(u_lqr.abs() < 0.5 * base.dtaup_max, "u_lqr {u_lqr}");
+            // The active set is exact to rounding; Clarabel stops at its 1e-8 gap (§12.1).
+            for (solver, tol) in [(QpSolver::ActiveSet, 1e-9), (QpSolver::Clarabel, 1e-5)] {
+                let mut first = [0.0; 2];
+                for (k, lqr_qu) in [r, 0.0].into_iter().enumerate() {
+                    let mut tun = base;
+                    tun.terminal_lqr_qu = lqr_qu;
+                    let mut mpc = TorqueMpc::new(&tun, dt, 1e4, solver).unwrap();
+                    let inp = AxisInput {
+                        eta0,
+                        rate0,
+                        eta_ref: &zeros,
+                        rate_ref: &zeros,
+                        taup_ref: &zeros,
+                    };
+                    let (v, st) = mpc.step_axis(ax, &inp);
+                    assert_eq!(st.status, SolveStatus::Solved);
+                    assert_eq!(st.fallbacks, 0, "axis {ax} {solver:?}: fell back");
+                    first[k] = v;
+                }
+                assert!(
+                    (first[0] - u_lqr).abs() <= tol * u_lqr.abs(),
+                    "axis {ax} {solver:?}: first input {} against the LQR's {u_lqr}",
+                    first[0]
+                );
+                assert!(
+                    (first[1] - u_lqr).abs() > 1e-3 * u_lqr.abs(),
+                    "axis {ax} {solver:?}: without the option the first input {} is the LQR's too",
+                    first[1]
+                );
+            }
         }
     }
 
