@@ -1,0 +1,316 @@
+//! Probe of the torque layer's braking options (docs/design.md §6): the measurements of the
+//! two-layer horizontal cycle (docs/region-of-attraction.md, "Tried and rejected"; docs/design.md
+//! §5.6, "Under Dryden turbulence") with the torque tuning changed from the environment, so an
+//! option can be flown on and off without a shared probe knowing it.
+//!
+//! ```text
+//! cargo run --release -p quad-sim --example torque_probe -- dryden mpc_dob 1.5 [SEEDS] [TRACE_SEED]
+//! cargo run --release -p quad-sim --example torque_probe -- roa mpc dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr
+//! cargo run --release -p quad-sim --example torque_probe -- combined      # COMBINED=n,seed
+//! cargo run --release -p quad-sim --example torque_probe -- scenarios
+//! ```
+//!
+//! The tuning is `quad_sim::probe_tuning` (TUNING, PROBE_SET, ...) with `TQ=name=value,...` on
+//! its torque layer: `np`, `qa`, `qr` (stage angle and rate weights of roll and pitch), `qta`,
+//! `qtr` (terminal), `qu`, `qdu`, `taup_max_deg` (a diagnostic: the bound is enforced), `lqr_qu` (`terminal_lqr_qu`).
+//! SEEDS: `1-20` (default) or a list `8,12,19`; TRACE_SEED prints that seed every 0.1 s from
+//! 10 s on (`FROM=t`, `EVERY=samples`).
+
+use quad_controller::build::{build_controller, reference_for};
+use quad_controller::controller::ControllerKind;
+use quad_controller::reference::ReferenceConfig;
+use quad_controller::tuning::Tuning;
+use quad_model::QuadParams;
+use quad_plant::plant::DEFAULT_MAX_STEP;
+use quad_plant::{Plant, Wind, WindModel};
+use quad_sim::roa::{Perturbation, combined_full_starts, run_tuned};
+use quad_sim::{DURATION, Scenario, bounds_of, dryden_wind, paper_bounds, sample_of};
+use std::sync::Arc;
+use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// `probe_tuning` with the `TQ` settings on its torque layer.
+fn tuning() -> Tuning {
+    let mut t = quad_sim::probe_tuning().unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
+    let q = &mut t.torque;
+    if let Ok(set) = std::env::var("TQ") {
+        for kv in set.split(',').filter(|s| !s.is_empty()) {
+            let (k, v) = kv.split_once('=').expect("TQ: name=value");
+            let v: f64 = v.parse().expect("TQ: number");
+            match k {
+                "np" => q.np = v as usize,
+                "qa" => q.qx[..2].fill(v),
+                "qr" => q.qx[3..5].fill(v),
+                "qta" => q.qtx[..2].fill(v),
+                "qtr" => q.qtx[3..5].fill(v),
+                "qu" => q.qu[..2].fill(v),
+                "qdu" => q.qdu[..2].fill(v),
+                "taup_max_deg" => q.taup_max = v * DEG,
+                "lqr_qu" => q.terminal_lqr_qu = v,
+                _ => panic!("TQ: no field {k}"),
+            }
+        }
+    }
+    t.validate().unwrap_or_else(|e| {
+        eprintln!("tuning: {e}");
+        std::process::exit(2)
+    });
+    t
+}
+
+const DRYDEN_LENGTH: f64 = 25.0;
+
+/// As `examples/dryden_probe`: IAE over 10 s, tail error, enforced violations, failed solves,
+/// fast-path fallbacks.
+fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] {
+    let tuning = tuning();
+    let model = QuadParams::default();
+    let reference = Arc::new(
+        reference_for(&tuning, &model, ReferenceConfig::default()).expect("reference designs"),
+    );
+    let mut ctrl = build_controller(kind, &tuning, &model, reference.clone()).expect("controller");
+    ctrl.set_previous_thrust(model.hover_thrust());
+    let r0 = reference.sample(0.0);
+    let start = quad_model::State {
+        pos: r0.pos,
+        ..Default::default()
+    };
+    let mut plant = Plant::new(model, start, WindModel::None, DEFAULT_MAX_STEP).expect("plant");
+    let mut wind = Wind::new(dryden_wind(seed, sigma)).expect("wind");
+    let dt = tuning.dt;
+    let n = (DRYDEN_LENGTH / dt).round() as usize;
+    let mut samples = Vec::with_capacity(n);
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    let from = env("FROM").unwrap_or(DURATION);
+    let every = env("EVERY").unwrap_or(10.0) as usize;
+    let mut fallbacks = 0u32;
+    for k in 0..n {
+        let t = k as f64 * dt;
+        let y = *plant.state();
+        let (cmd, diag) = ctrl.step(t, &y);
+        fallbacks += diag.torque.fallbacks + diag.attitude.fallbacks;
+        let pos_ref = reference.sample(t).pos;
+        if trace && k % every == 0 && t >= from - 1e-9 {
+            println!(
+                "t {t:5.2} e {:8.4} {:8.4} {:8.4}  eta {:6.3} {:6.3} deg  star {:6.3} {:6.3} deg  tau' {:7.2} {:7.2} deg/s2  T {:.3}",
+                y.pos[0] - pos_ref[0],
+                y.pos[1] - pos_ref[1],
+                y.pos[2] - pos_ref[2],
+                y.eta[0].to_degrees(),
+                y.eta[1].to_degrees(),
+                diag.phi_star.to_degrees(),
+                diag.theta_star.to_degrees(),
+                diag.tau_prime[0].to_degrees(),
+                diag.tau_prime[1].to_degrees(),
+                cmd.thrust,
+            );
+        }
+        samples.push(sample_of(t, &y, pos_ref, &cmd, &diag, 0.0));
+        let w = if t < DURATION - 1e-9 {
+            wind.velocity_at(t)
+        } else {
+            [0.0; 3]
+        };
+        if let Err(e) = plant.step(&cmd, w, dt) {
+            eprintln!("seed {seed}: plant {e}");
+            break;
+        }
+    }
+    let n10 = ((DURATION / dt).round() as usize).min(samples.len());
+    let hover = model.hover_thrust();
+    let m10 = study_metrics::compute(
+        &samples[..n10],
+        dt,
+        hover,
+        &bounds_of(&tuning),
+        &paper_bounds(),
+    );
+    let all = study_metrics::compute(&samples, dt, hover, &bounds_of(&tuning), &paper_bounds());
+    if all.violations > 0 {
+        let v = study_metrics::violations(&samples, &bounds_of(&tuning), hover);
+        for (name, c) in &v.per_bound {
+            println!("  seed {seed}: {name} {} (worst {:.3e})", c.count, c.worst);
+        }
+    }
+    [
+        m10.iae,
+        study_metrics::tail_error(&samples, DRYDEN_LENGTH - dt, SETTLE_WINDOW),
+        all.violations as f64,
+        all.solver_failures as f64,
+        fallbacks as f64,
+    ]
+}
+
+fn dryden_main(args: &[String]) {
+    let kind = args
+        .first()
+        .and_then(|k| ControllerKind::from_name(k))
+        .unwrap_or(ControllerKind::MpcDob);
+    let sigma: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1.5);
+    let seeds: Vec<u64> = match args.get(2).map(String::as_str) {
+        None | Some("1-20") => (1..=20).collect(),
+        Some(list) => list.split(',').filter_map(|s| s.parse().ok()).collect(),
+    };
+    let trace: Option<u64> = args.get(3).and_then(|s| s.parse().ok());
+    let (a, b) = seeds.split_at(seeds.len() / 2);
+    let out: Vec<(u64, [f64; 5])> = std::thread::scope(|s| {
+        let h = s.spawn(|| {
+            a.iter()
+                .map(|&k| (k, dryden(kind, k, sigma, trace == Some(k))))
+                .collect::<Vec<_>>()
+        });
+        let mut rb: Vec<_> = b
+            .iter()
+            .map(|&k| (k, dryden(kind, k, sigma, trace == Some(k))))
+            .collect();
+        let mut ra = h.join().unwrap_or_default();
+        ra.append(&mut rb);
+        ra
+    });
+    let mean = out.iter().map(|(_, o)| o[0]).sum::<f64>() / out.len().max(1) as f64;
+    let osc: Vec<u64> = out
+        .iter()
+        .filter(|(_, o)| o[1] >= SETTLE_TOLERANCE)
+        .map(|(k, _)| *k)
+        .collect();
+    let sum = |i: usize| out.iter().map(|(_, o)| o[i]).sum::<f64>();
+    println!(
+        "{} sigma_u {sigma}: mean IAE {mean:.4}, oscillating {osc:?}, violations {}, failed {}, fallbacks {}",
+        kind.name(),
+        sum(2),
+        sum(3),
+        sum(4)
+    );
+    for (k, o) in &out {
+        if osc.contains(k) {
+            println!("  seed {k}: IAE {:.4} tail {:.4} m", o[0], o[1]);
+        }
+    }
+}
+
+fn show(kind: ControllerKind, t: &Tuning, p: &Perturbation) -> bool {
+    let (v, r) = run_tuned(kind, t, p).expect("run");
+    let fb: u32 = r
+        .rows
+        .iter()
+        .map(|row| row.diag.torque.fallbacks + row.diag.attitude.fallbacks)
+        .sum();
+    if let Ok(every) = std::env::var("ROA_TRACE") {
+        let every: usize = every.parse().expect("ROA_TRACE: samples");
+        for row in r.rows.iter().step_by(every) {
+            println!(
+                "  t {:6.2} e {:7.3} {:7.3} {:7.3} eta {:6.2} {:6.2} star {:6.2} {:6.2} tau' {:7.2} {:7.2}",
+                row.t,
+                row.pos[0] - row.pos_ref[0],
+                row.pos[1] - row.pos_ref[1],
+                row.pos[2] - row.pos_ref[2],
+                row.eta[0].to_degrees(),
+                row.eta[1].to_degrees(),
+                row.diag.phi_star.to_degrees(),
+                row.diag.theta_star.to_degrees(),
+                row.diag.tau_prime[0].to_degrees(),
+                row.diag.tau_prime[1].to_degrees(),
+            );
+        }
+    }
+    // The size of a cycle that stays: the largest error over the last 5 s, per axis.
+    let late = |i: usize| {
+        r.rows
+            .iter()
+            .filter(|row| row.t >= r.rows.last().map_or(0.0, |l| l.t) - 5.0)
+            .map(|row| (row.pos[i] - row.pos_ref[i]).abs())
+            .fold(0.0, f64::max)
+    };
+    println!(
+        "{:8} dp {:?} dv {:?} eta {:?} w {:?}: settled {} late {:.4} ({:.3} {:.3} {:.3}) iae {:.3} viol {} [{}] fail {} fallbacks {fb}",
+        kind.name(),
+        p.dp.map(|v| (v * 1000.0).round() / 1000.0),
+        p.dv.map(|v| (v * 1000.0).round() / 1000.0),
+        p.deta_deg,
+        p.dw_deg,
+        v.settled(),
+        v.late_max,
+        late(0),
+        late(1),
+        late(2),
+        v.iae,
+        v.violations,
+        v.broken,
+        v.failures,
+    );
+    v.settled()
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("dryden") => dryden_main(&args[1..]),
+        Some("roa") => {
+            let kind = ControllerKind::from_name(&args[1]).expect("kind");
+            let v: Vec<f64> = args[2..]
+                .iter()
+                .map(|s| s.parse().expect("number"))
+                .collect();
+            let g = |i: usize| v.get(i).copied().unwrap_or(0.0);
+            let p = Perturbation {
+                dp: [g(0), g(1), g(2)],
+                dv: [g(3), g(4), g(5)],
+                deta_deg: [g(6), g(7), g(8)],
+                dw_deg: [g(9), g(10), g(11)],
+            };
+            show(kind, &tuning(), &p);
+        }
+        Some("combined") => {
+            let spec = std::env::var("COMBINED").unwrap_or_else(|_| "40,1".into());
+            let (count, seed) = spec.split_once(',').unwrap_or((&spec, "1"));
+            let t = tuning();
+            let starts = combined_full_starts(
+                &t,
+                count.parse().expect("count"),
+                seed.parse().expect("seed"),
+            );
+            let kinds = [ControllerKind::Mpc, ControllerKind::MpcDob];
+            let (a, b) = starts.split_at(starts.len() / 2);
+            let run = |ps: &[Perturbation]| {
+                let mut ok = 0;
+                for p in ps {
+                    for kind in kinds {
+                        ok += usize::from(show(kind, &t, p));
+                    }
+                }
+                ok
+            };
+            let ok = std::thread::scope(|s| {
+                let h = s.spawn(|| run(a));
+                run(b) + h.join().unwrap_or(0)
+            });
+            println!("{ok}/{} settled", 2 * starts.len());
+        }
+        Some("scenarios") => {
+            let t = tuning();
+            for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+                for sc in Scenario::ALL {
+                    let r = quad_sim::run(sc, kind, &t).expect("run");
+                    let fb: u32 = r
+                        .rows
+                        .iter()
+                        .map(|row| row.diag.torque.fallbacks + row.diag.attitude.fallbacks)
+                        .sum();
+                    println!(
+                        "{:8} scenario {}: IAE {:.17} violations {} failed {} fallbacks {fb}",
+                        kind.name(),
+                        sc.number(),
+                        r.metrics.iae,
+                        r.metrics.violations,
+                        r.metrics.solver_failures
+                    );
+                }
+            }
+        }
+        _ => eprintln!("torque_probe dryden|roa|combined|scenarios ..."),
+    }
+}
