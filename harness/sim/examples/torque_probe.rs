@@ -8,7 +8,12 @@
 //! cargo run --release -p quad-sim --example torque_probe -- roa mpc dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr
 //! cargo run --release -p quad-sim --example torque_probe -- combined      # COMBINED=n,seed
 //! cargo run --release -p quad-sim --example torque_probe -- scenarios
+//! cargo run --release -p quad-sim --example torque_probe -- qp ETA0 RATE0 TARGET   # deg, deg/s
 //! ```
+//!
+//! `scenarios` also prints the torque layer's iterations per step and median solve time; `qp`
+//! solves the roll QP three times from one state toward a target held over the horizon and
+//! prints the applied `tau'` and the plan (deg/s^2).
 //!
 //! The tuning is `quad_sim::probe_tuning` (TUNING, PROBE_SET, ...) with `TQ=name=value,...` on
 //! its torque layer: `np`, `qa`, `qr` (stage angle and rate weights of roll and pitch), `qta`,
@@ -96,7 +101,7 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] 
         let pos_ref = reference.sample(t).pos;
         if trace && k % every == 0 && t >= from - 1e-9 {
             println!(
-                "t {t:5.2} e {:8.4} {:8.4} {:8.4}  eta {:6.3} {:6.3} deg  star {:6.3} {:6.3} deg  tau' {:7.2} {:7.2} deg/s2  T {:.3}",
+                "t {t:5.2} e {:8.4} {:8.4} {:8.4}  eta {:6.3} {:6.3} deg  star {:6.3} {:6.3} deg  tau' {:7.2} {:7.2} deg/s2  T {:.3}  d {:6.3} {:6.3} {:6.3}  tq {:?}",
                 y.pos[0] - pos_ref[0],
                 y.pos[1] - pos_ref[1],
                 y.pos[2] - pos_ref[2],
@@ -107,6 +112,10 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] 
                 diag.tau_prime[0].to_degrees(),
                 diag.tau_prime[1].to_degrees(),
                 cmd.thrust,
+                diag.d_hat[0],
+                diag.d_hat[1],
+                diag.d_hat[2],
+                diag.torque.status,
             );
         }
         samples.push(sample_of(t, &y, pos_ref, &cmd, &diag, 0.0));
@@ -300,15 +309,63 @@ fn main() {
                         .iter()
                         .map(|row| row.diag.torque.fallbacks + row.diag.attitude.fallbacks)
                         .sum();
+                    // The torque layer's work per step: iterations (three axes) and the
+                    // median solve time.
+                    let iters = r
+                        .rows
+                        .iter()
+                        .map(|row| f64::from(row.diag.torque.iterations))
+                        .sum::<f64>()
+                        / r.rows.len().max(1) as f64;
+                    let mut times: Vec<f64> = r
+                        .rows
+                        .iter()
+                        .map(|row| row.diag.torque.solve_time)
+                        .collect();
+                    times.sort_by(f64::total_cmp);
+                    let p50 = times.get(times.len() / 2).copied().unwrap_or(0.0);
                     println!(
-                        "{:8} scenario {}: IAE {:.17} violations {} failed {} fallbacks {fb}",
+                        "{:8} scenario {}: IAE {:.17} violations {} failed {} fallbacks {fb} torque iterations/step {iters:.2} solve p50 {:.1} us",
                         kind.name(),
                         sc.number(),
                         r.metrics.iae,
                         r.metrics.violations,
-                        r.metrics.solver_failures
+                        r.metrics.solver_failures,
+                        p50 * 1e6
                     );
                 }
+            }
+        }
+        Some("qp") => {
+            use quad_controller::mpc::torque::{AxisInput, TorqueMpc};
+            let t = tuning();
+            let n = t.torque.np;
+            let v: Vec<f64> = args[1..]
+                .iter()
+                .map(|s| s.parse().expect("qp ETA0 RATE0 TARGET: numbers"))
+                .collect();
+            assert!(v.len() >= 3, "qp ETA0 RATE0 TARGET");
+            let mut m = TorqueMpc::new(&t.torque, t.dt, t.slack_weight, t.qp_solver).unwrap();
+            let eta_ref = vec![v[2] * DEG; n];
+            let z = vec![0.0; n];
+            let inp = AxisInput {
+                eta0: v[0] * DEG,
+                rate0: v[1] * DEG,
+                eta_ref: &eta_ref,
+                rate_ref: &z,
+                taup_ref: &z,
+            };
+            for _ in 0..3 {
+                let (u, st) = m.step_axis(0, &inp);
+                println!(
+                    "u {:.4} deg/s2 {:?} plan {:?}",
+                    u / DEG,
+                    st.status,
+                    m.plan(0)
+                        .iter()
+                        .map(|x| (x / DEG * 100.0).round() / 100.0)
+                        .collect::<Vec<_>>()
+                );
             }
         }
         _ => eprintln!("torque_probe dryden|roa|combined|scenarios ..."),
