@@ -7,6 +7,7 @@
 //! cargo run --release -p quad-sim --example torque_probe -- dryden mpc_dob 1.5 [SEEDS] [TRACE_SEED]
 //! cargo run --release -p quad-sim --example torque_probe -- roa mpc dx dy dz dvx dvy dvz droll dpitch dyaw dp dq dr
 //! cargo run --release -p quad-sim --example torque_probe -- combined      # COMBINED=n,seed
+//! cargo run --release -p quad-sim --example torque_probe -- grid          # tests/roa.rs starts
 //! cargo run --release -p quad-sim --example torque_probe -- scenarios
 //! cargo run --release -p quad-sim --example torque_probe -- qp ETA0 RATE0 TARGET   # deg, deg/s
 //! ```
@@ -282,6 +283,84 @@ fn main() {
                 count.parse().expect("count"),
                 seed.parse().expect("seed"),
             );
+            let kinds = [ControllerKind::Mpc, ControllerKind::MpcDob];
+            let (a, b) = starts.split_at(starts.len() / 2);
+            let run = |ps: &[Perturbation]| {
+                let mut ok = 0;
+                for p in ps {
+                    for kind in kinds {
+                        ok += usize::from(show(kind, &t, p));
+                    }
+                }
+                ok
+            };
+            let ok = std::thread::scope(|s| {
+                let h = s.spawn(|| run(a));
+                run(b) + h.join().unwrap_or(0)
+            });
+            println!("{ok}/{} settled", 2 * starts.len());
+        }
+        Some("grid") => {
+            // The position and velocity starts of tests/roa.rs (1 m, 0.5 m/s in 26 directions).
+            let t = tuning();
+            let mut starts = Vec::new();
+            let c = 1.0 / 3f64.sqrt();
+            let tilt = |r: f64, p: f64| Perturbation {
+                deta_deg: [r, p, 0.0],
+                ..Default::default()
+            };
+            // The attitude, rate and combined starts of tests/roa.rs (examples/roa `corners`),
+            // and the two full combined starts of its last test.
+            starts.extend([
+                Perturbation {
+                    dw_deg: [10.0, -10.0, 10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    dw_deg: [-10.0, -10.0, -10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    dp: [0.5 * c; 3],
+                    dv: [0.25 * c; 3],
+                    deta_deg: [2.5, 2.5, 5.0],
+                    dw_deg: [5.0; 3],
+                },
+                Perturbation {
+                    dp: [c; 3],
+                    dv: [0.5 * c; 3],
+                    deta_deg: [5.0, 5.0, 0.0],
+                    ..Default::default()
+                },
+                tilt(5.0, 5.0),
+                tilt(-5.0, 5.0),
+                tilt(5.0, -5.0),
+                tilt(-5.0, -5.0),
+                Perturbation {
+                    deta_deg: [0.0, 0.0, 10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    deta_deg: [0.0, 0.0, -10.0],
+                    ..Default::default()
+                },
+                Perturbation {
+                    dp: [c; 3],
+                    dv: [0.5 * c; 3],
+                    deta_deg: [-5.0, 5.0, -10.0],
+                    dw_deg: [-10.0; 3],
+                },
+            ]);
+            for d in quad_sim::roa::directions26() {
+                starts.push(Perturbation {
+                    dp: d,
+                    ..Default::default()
+                });
+                starts.push(Perturbation {
+                    dv: d.map(|c| 0.5 * c),
+                    ..Default::default()
+                });
+            }
             let kinds = [ControllerKind::Mpc, ControllerKind::MpcDob];
             let (a, b) = starts.split_at(starts.len() / 2);
             let run = |ps: &[Perturbation]| {
