@@ -85,6 +85,16 @@ pub struct JoinStats {
 /// base reference at the first step above which the controller joins (docs/design.md §4.6); a
 /// start at rest on the reference is below all of them and runs exactly as without joins.
 const JOIN_THRESHOLD: [f64; 4] = [1e-3; 4];
+/// Re-designing a start join (docs/design.md §4.6): the interval (s), the most re-designs,
+/// and the excess of the start join (in half-widths of the limits) above which the first one
+/// is made. A start at the tilt bound with a 10 deg/s tilt rate has no join that passes its
+/// check (the vehicle keeps tilting ~3 deg while it brakes); one second later the rate is
+/// braked and a join from there no longer carries the start's jerk over a long length. 0.75
+/// leaves the rate-only starts of tests/roa.rs (excess 0.53) to their first join, which
+/// re-designing would lose under the `tracking` tuning.
+const REDESIGN_EVERY: f64 = 1.0;
+const REDESIGN_COUNT: u64 = 4;
+const REDESIGN_EXCESS: f64 = 0.75;
 /// Yaw offset (rad) and rate (rad/s) above which the first step designs a yaw join.
 const YAW_THRESHOLD: [f64; 2] = [1e-3; 2];
 
@@ -211,6 +221,9 @@ impl TwoLayerMpc {
             }
             return;
         }
+        if self.redesign_start_join(t, y, eta_dot, d_hat) {
+            return;
+        }
         if self.tuning.replan_err <= 0.0 {
             return;
         }
@@ -241,6 +254,49 @@ impl TwoLayerMpc {
             self.next_replan = self.step_count + self.cooldown_steps();
             self.record_design_time(start);
         }
+    }
+
+    /// docs/design.md §4.6, "Re-designing a start join": a start join that no length passes
+    /// by more than [`REDESIGN_EXCESS`] is designed again from the vehicle's state
+    /// [`REDESIGN_EVERY`] later, and so on while the last one still fails its check, at most
+    /// [`REDESIGN_COUNT`] times. Decided from the saved state alone (the join, its `t0` and
+    /// the step counter), one design at most per step. Returns whether it re-designed.
+    fn redesign_start_join(
+        &mut self,
+        t: f64,
+        y: &State,
+        eta_dot: [f64; 3],
+        d_hat: [f64; 3],
+    ) -> bool {
+        let every = ((REDESIGN_EVERY / self.dt).round() as u64).max(1);
+        let k = self.step_count / every;
+        if !self.step_count.is_multiple_of(every) || k == 0 || k > REDESIGN_COUNT {
+            return false;
+        }
+        // Only the start join (designed at step 0) and the ones re-designed from it, each
+        // exactly one interval before: an in-flight re-plan is left to its own rules.
+        let Some(j) = self.track.join().copied() else {
+            return false;
+        };
+        let previous = t - every as f64 * self.dt;
+        if (j.t0 - previous).abs() >= 0.5 * self.dt || t >= j.end() {
+            return false;
+        }
+        let gate = if k == 1 { REDESIGN_EXCESS } else { 0.0 };
+        if join::excess(self.track.base(), &j, &self.join_limits) <= gate {
+            return false;
+        }
+        let start = Instant::now();
+        let d = if self.obs.is_some() {
+            d_hat
+        } else {
+            self.d_prior
+        };
+        let thrust = self.att.u_prev()[0];
+        let init = join::vehicle_derivs(&self.model, y.pos, y.vel, y.eta, eta_dot, thrust, d);
+        self.design_join(t, init);
+        self.record_design_time(start);
+        true
     }
 
     fn start_join(&mut self, t: f64, y: &State, eta_dot: [f64; 3]) {

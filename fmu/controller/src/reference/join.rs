@@ -426,6 +426,13 @@ pub fn design(
     (join, report)
 }
 
+/// The largest excess of `join` over the limits of [`design`]'s check (`<= 0`: it passes), in
+/// units of the limits' half-widths: what the MPC re-checks before re-designing a start join
+/// (docs/design.md §4.6).
+pub fn excess(base: &Reference, join: &Join, lim: &JoinLimits) -> f64 {
+    check(base, join, lim).0
+}
+
 /// The checked outputs of the joined reference at `t`.
 fn outputs(base: &Reference, join: &Join, t: f64) -> [f64; NQ] {
     let mut d = base.derivs(t);
@@ -782,6 +789,26 @@ mod tests {
             join.len <= MAX_LENGTH && report.len == join.len,
             "{report:?}"
         );
+    }
+
+    /// [`excess`] is the check [`design`] reports: the MPC's re-check of a start join
+    /// (docs/design.md §4.6) sees what the design saw.
+    #[test]
+    fn excess_is_the_designs_worst() {
+        let (r, tuning) = base();
+        let lim = JoinLimits::new(&tuning, r.model(), 0.0).unwrap();
+        let b = r.derivs(0.0);
+        let a = r.model().g * (5f64.to_radians()).tan();
+        for jerk in [0.0, 1.7] {
+            let init = [
+                [b[0][0] + 1.0, b[0][1], b[0][2] - 1.0],
+                [0.0, 0.0, 0.5],
+                [0.0, -a, 0.0],
+                [0.0, jerk, 0.0],
+            ];
+            let (join, report) = design(&r, 0.0, init, &lim);
+            assert_eq!(excess(&r, &join, &lim), report.worst);
+        }
     }
 
     /// The base reference's crackle (`derivs`) is the derivative of its snap.
