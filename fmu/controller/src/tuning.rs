@@ -339,6 +339,15 @@ impl Tuning {
                 "torque-layer terminal LQR input weight {r} must be finite and >= 0 (0: off)"
             ));
         }
+        // The DARE has a stabilising solution only if the angle is weighted (an unweighted angle
+        // of a double integrator is not detectable): refused here rather than at construction.
+        if r > 0.0 && !(q.qx[0] > 0.0 && q.qx[1] > 0.0) {
+            return Err(format!(
+                "torque-layer terminal LQR (input weight {r}) needs the roll and pitch angle \
+                 weights qx > 0, not {} and {}",
+                q.qx[0], q.qx[1]
+            ));
+        }
         if a.first_step_from_rate && !a.sampled_angles {
             return Err("first_step_from_rate needs sampled_angles (docs/design.md §5.8)".into());
         }
@@ -574,6 +583,15 @@ mod tests {
             t.torque.terminal_lqr_qu = r;
             assert!(t.validate().is_ok(), "terminal_lqr_qu {r}");
         }
+        // Valid means the controller builds: with an unweighted angle the DARE has no
+        // stabilising solution, so that is refused by the validation already.
+        t.torque.qx[1] = 0.0;
+        assert!(
+            t.validate().is_err(),
+            "terminal LQR with an unweighted pitch"
+        );
+        t.torque.terminal_lqr_qu = 0.0;
+        assert!(t.validate().is_ok());
         // A tuning saved before the field existed reads as off.
         let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
         let old = json.replace(",\"terminal_lqr_qu\":0.0", "");
