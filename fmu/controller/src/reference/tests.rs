@@ -766,3 +766,57 @@ fn flat_map_certificate_decides_as_checking_every_sample() {
         "{certified} of {points} points certified"
     );
 }
+
+/// The re-design of a start join (docs/design.md §4.6) is decided from the saved state alone:
+/// a start at the tilt bound with 10 deg/s tilt rates (no join passes its check) re-designs at
+/// 1 s and 2 s, and a controller that loads the state saved at 1.5 s continues bitwise like
+/// the one that saved it. The measured state is held fixed: only the decisions are tested.
+#[test]
+fn start_join_redesign_follows_the_saved_state() {
+    use crate::controller::Controller;
+    use crate::mpc::TwoLayerMpc;
+    use quad_model::State;
+    use std::sync::Arc;
+    let tuning = Tuning::default_tuning();
+    let m = model();
+    let r = Arc::new(crate::build::reference_for(&tuning, &m, ReferenceConfig::default()).unwrap());
+    let deg = std::f64::consts::PI / 180.0;
+    let p0 = r.sample(0.0).pos;
+    let y = State {
+        pos: [p0[0] + 0.6, p0[1] - 0.5, p0[2] + 0.6],
+        vel: [0.3, -0.3, 0.2],
+        eta: [5.0 * deg, -5.0 * deg, 10.0 * deg],
+        omega: [10.0 * deg, -10.0 * deg, 10.0 * deg],
+    };
+    let mut a = TwoLayerMpc::new(&tuning, &m, r.clone(), true).unwrap();
+    a.set_previous_thrust(m.hover_thrust());
+    let dt = tuning.dt;
+    let mut saved = Vec::new();
+    let mut out_a = Vec::new();
+    for k in 0..250 {
+        if k == 150 {
+            saved = a.save_state();
+        }
+        let (w, _) = a.step(k as f64 * dt, &y);
+        if k >= 150 {
+            out_a.push(w);
+        }
+        let t0 = a.tracked().join().expect("joined").t0;
+        let want = if k < 100 {
+            0.0
+        } else if k < 200 {
+            100.0 * dt
+        } else {
+            200.0 * dt
+        };
+        assert_eq!(t0, want, "step {k}: join from t0 = {t0}");
+    }
+    let mut b = TwoLayerMpc::new(&tuning, &m, r, true).unwrap();
+    b.set_previous_thrust(m.hover_thrust());
+    b.load_state(&saved).unwrap();
+    for (i, k) in (150..250).enumerate() {
+        let (w, _) = b.step(k as f64 * dt, &y);
+        assert_eq!(w, out_a[i], "step {k}");
+    }
+    assert_eq!(a.save_state(), b.save_state());
+}
