@@ -121,6 +121,22 @@ pub struct TorqueTuning {
     /// 0.070, scenario 1 0.0020 -> 0.0032).
     #[serde(default)]
     pub terminal_lqr_qu: f64,
+    /// With `terminal_lqr_qu > 0`: use its terminal weights only in the large-signal regime
+    /// (docs/design.md §6.5), per axis (roll, pitch): from the step after an applied `tau'` sat
+    /// at `taup_max` (within 1e-9 relative) until it has stayed off the bound for
+    /// `terminal_lqr_hold`; the printed `qtx` otherwise. Why: the braking-aware terminal cost
+    /// cures the two-layer cycle, whose swings ride the `tau'` bound, but always on it makes the
+    /// layer aim at the horizon's last target and costs the nominal tracking, which never
+    /// reaches the bound (the paper scenarios: scheduled, they are bitwise those without the
+    /// option). `false` with `terminal_lqr_qu > 0`: the DARE weights on every step. Off in every
+    /// tuning.
+    #[serde(default)]
+    pub terminal_lqr_schedule: bool,
+    /// Hold time (s) of `terminal_lqr_schedule`: how long the applied roll or pitch `tau'` must
+    /// stay off its bound before that axis returns to the printed terminal weights (rounded to
+    /// whole samples; 0 in every tuning), in `[0, 60]`.
+    #[serde(default)]
+    pub terminal_lqr_hold: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -201,6 +217,8 @@ impl Tuning {
                 dtaup_max: table1::DTAUP_MAX_DEG * DEG,
                 dangle_margin: 0.0,
                 terminal_lqr_qu: 0.0,
+                terminal_lqr_schedule: false,
+                terminal_lqr_hold: 0.0,
             },
             slack_weight: 1.0e4,
             n_ctrl: 20,
@@ -347,6 +365,19 @@ impl Tuning {
                  weights qx > 0, not {} and {}",
                 q.qx[0], q.qx[1]
             ));
+        }
+        let hold = self.torque.terminal_lqr_hold;
+        if !(hold.is_finite() && (0.0..=60.0).contains(&hold)) {
+            return Err(format!(
+                "torque-layer terminal LQR hold time {hold} s must be finite and in [0, 60]"
+            ));
+        }
+        if self.torque.terminal_lqr_schedule && r <= 0.0 {
+            return Err(
+                "terminal_lqr_schedule needs terminal_lqr_qu > 0 (the weights it switches to, \
+                 docs/design.md §6.5)"
+                    .into(),
+            );
         }
         if a.first_step_from_rate && !a.sampled_angles {
             return Err("first_step_from_rate needs sampled_angles (docs/design.md §5.8)".into());
@@ -595,6 +626,42 @@ mod tests {
         // A tuning saved before the field existed reads as off.
         let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
         let old = json.replace(",\"terminal_lqr_qu\":0.0", "");
+        assert_ne!(old, json);
+        let back: Tuning = serde_json::from_str(&old).unwrap();
+        assert_eq!(back, Tuning::default_tuning());
+    }
+
+    /// The scheduled terminal LQR (docs/design.md §6.5) is off in every tuning, needs
+    /// `terminal_lqr_qu > 0`, has a finite hold time in `[0, 60]` s, and a tuning saved before
+    /// its fields existed reads as off.
+    #[test]
+    fn terminal_lqr_schedule_is_off_and_validated() {
+        for k in TuningKind::ALL {
+            let q = Tuning::of_kind(k).torque;
+            assert!(!q.terminal_lqr_schedule, "{}", k.name());
+            assert_eq!(q.terminal_lqr_hold, 0.0, "{}", k.name());
+        }
+        let mut t = Tuning::default_tuning();
+        t.torque.terminal_lqr_schedule = true;
+        assert!(t.validate().is_err(), "schedule without terminal_lqr_qu");
+        t.torque.terminal_lqr_qu = 40.0;
+        for h in [0.0, 0.5, 60.0] {
+            t.torque.terminal_lqr_hold = h;
+            assert!(t.validate().is_ok(), "hold {h}");
+        }
+        for h in [-0.01, 60.5, f64::NAN, f64::INFINITY] {
+            t.torque.terminal_lqr_hold = h;
+            assert!(t.validate().is_err(), "hold {h}");
+            // Checked with the schedule off too: a stored value is always meaningful.
+            t.torque.terminal_lqr_schedule = false;
+            assert!(t.validate().is_err(), "hold {h}, schedule off");
+            t.torque.terminal_lqr_schedule = true;
+        }
+        let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
+        let old = json.replace(
+            ",\"terminal_lqr_schedule\":false,\"terminal_lqr_hold\":0.0",
+            "",
+        );
         assert_ne!(old, json);
         let back: Tuning = serde_json::from_str(&old).unwrap();
         assert_eq!(back, Tuning::default_tuning());

@@ -20,7 +20,12 @@
 //! instead the full quadratic `[e_eta; e_rate]' P [e_eta; e_rate]` at `s = Np`, `P` the DARE
 //! cost-to-go of the axis (cross term included): the 80 ms horizon cannot see that braking a
 //! 10 °/s angle rate at `taup_max` takes 0.6 s (docs/region-of-attraction.md, "Tried and
-//! rejected"), and a slow LQR's cost-to-go values the end state by what stopping costs.
+//! rejected"), and a slow LQR's cost-to-go values the end state by what stopping costs. With
+//! `TorqueTuning::terminal_lqr_schedule` that terminal term is used only in the large-signal
+//! regime (docs/design.md §6.5), per axis: from the step after an applied `tau'` at its bound
+//! until it has stayed off the bound for `terminal_lqr_hold`. Each variant has its own
+//! constant Hessian, so a scheduled axis keeps two prepared QPs and a switch only hands the fast
+//! path's active set from one to the other.
 //! Constraints: `|tau'| <= taup_max` and `|tau'_s - tau'_{s-1}| <= dtaup_max` hard (the first
 //! against the `tau'` applied at the previous sample, 0 at the start); the per-step angle change
 //! (`dangle_max` for roll and pitch, `dpsi_max` for yaw, the first against the measured angle)
@@ -45,8 +50,41 @@ pub struct AxisInput<'a> {
     pub taup_ref: &'a [f64],
 }
 
-struct Axis {
+/// Relative tolerance of "the applied `tau'` sits at its bound" (the schedule's trigger):
+/// the clip in `step_axis` puts a saturated input exactly on `taup_max`, a solve riding the
+/// bound lands within rounding of it, and the violation count's tolerance is 1e-9 relative
+/// too (docs/metrics.md §4.4).
+pub const AT_BOUND_REL: f64 = 1e-9;
+
+/// The scheduled braking-aware terminal cost of one axis (roll, pitch;
+/// `TorqueTuning::terminal_lqr_schedule`, docs/design.md §6.5).
+struct Braking {
+    /// The axis's QP with the DARE terminal weights: its own constant Hessian, factorised once,
+    /// so a switch costs no factorisation.
     qp: Qp,
+    qta: f64,
+    qtr: f64,
+    qtc: f64,
+    /// The next solve uses `qp`.
+    active: bool,
+    /// The last solve used `qp` (`axis_qp`, `mpc::record`).
+    last: bool,
+    /// Consecutive applied steps off the `tau'` bound since the last one at it.
+    off: u32,
+    /// Steps off the bound after which the axis returns to the printed weights
+    /// (`terminal_lqr_hold` in samples).
+    hold: u32,
+    /// Scratch for handing the fast path's active set to the other QP at a switch (its
+    /// capacity reserved at construction, so a step allocates nothing).
+    hint: Vec<f64>,
+}
+
+struct Axis {
+    /// The QP with the printed terminal weights (the DARE ones if `terminal_lqr_qu` is on
+    /// unscheduled).
+    qp: Qp,
+    /// The scheduled DARE variant (roll and pitch with `terminal_lqr_schedule`).
+    braking: Option<Braking>,
     /// Soft angle bound on this axis (roll, pitch), none on yaw.
     bounded: bool,
     dangle_max: f64,
@@ -94,7 +132,17 @@ impl TorqueMpc {
     /// The QP of axis `ax` (0 roll, 1 pitch, 2 yaw; its data are those of the last solve):
     /// `mpc::record`.
     pub(crate) fn axis_qp(&self, ax: usize) -> &Qp {
-        &self.axes[ax].qp
+        let a = &self.axes[ax];
+        match &a.braking {
+            Some(b) if b.last => &b.qp,
+            _ => &a.qp,
+        }
+    }
+
+    /// Whether the next solve of roll and pitch uses the scheduled DARE terminal weights
+    /// (`terminal_lqr_schedule`; `false` without it).
+    pub fn braking(&self) -> [bool; 2] {
+        std::array::from_fn(|ax| self.axes[ax].braking.as_ref().is_some_and(|b| b.active))
     }
 }
 
@@ -154,39 +202,51 @@ impl TorqueMpc {
             let qr = tun.qx[3 + ax];
             // Roll and pitch only: the horizontal cycle is theirs, and the yaw keeps its
             // printed terminal weights (its clairvoyant floor, docs/region-of-attraction.md).
-            let (qta, qtr, qtc) = if bounded && tun.terminal_lqr_qu > 0.0 {
-                terminal_lqr(dt, qa, qr, tun.terminal_lqr_qu)?
+            let lqr = bounded && tun.terminal_lqr_qu > 0.0;
+            let scheduled = lqr && tun.terminal_lqr_schedule;
+            let printed = (tun.qtx[ax], tun.qtx[3 + ax], 0.0);
+            let dare = if lqr {
+                Some(terminal_lqr(dt, qa, qr, tun.terminal_lqr_qu)?)
             } else {
-                (tun.qtx[ax], tun.qtx[3 + ax], 0.0)
+                None
+            };
+            let (qta, qtr, qtc) = match dare {
+                Some(d) if !scheduled => d,
+                _ => printed,
             };
             let qu = tun.qu[ax];
             let qdu = tun.qdu[ax];
-            // Constant Hessian of J (P = 2 H in the 1/2 z'Pz form).
-            let mut p = vec![0.0; n * (n + 1) / 2];
-            for j in 0..n {
-                for i in 0..=j {
-                    let mut h = 0.0;
-                    for s in 1..=n {
-                        let (wa, wr) = if s == n { (qta, qtr) } else { (qa, qr) };
-                        // eta_dot(k+s) = eta_dot0 + dt sum_{r<s} tau'_r.
-                        let gr_i = if i < s { dt } else { 0.0 };
-                        let gr_j = if j < s { dt } else { 0.0 };
-                        h +=
-                            wa * g_eta[(s - 1) * n + i] * g_eta[(s - 1) * n + j] + wr * gr_i * gr_j;
-                        // Only with the option, so the default Hessian is bitwise the old one.
-                        if s == n && qtc != 0.0 {
-                            h += qtc
-                                * (g_eta[(s - 1) * n + i] * gr_j + gr_i * g_eta[(s - 1) * n + j]);
+            // Constant Hessian of J (P = 2 H in the 1/2 z'Pz form) for terminal weights
+            // `(qta, qtr, qtc)`.
+            let hessian = |(qta, qtr, qtc): (f64, f64, f64)| {
+                let mut p = vec![0.0; n * (n + 1) / 2];
+                for j in 0..n {
+                    for i in 0..=j {
+                        let mut h = 0.0;
+                        for s in 1..=n {
+                            let (wa, wr) = if s == n { (qta, qtr) } else { (qa, qr) };
+                            // eta_dot(k+s) = eta_dot0 + dt sum_{r<s} tau'_r.
+                            let gr_i = if i < s { dt } else { 0.0 };
+                            let gr_j = if j < s { dt } else { 0.0 };
+                            h += wa * g_eta[(s - 1) * n + i] * g_eta[(s - 1) * n + j]
+                                + wr * gr_i * gr_j;
+                            // Only with the option, so the default Hessian is bitwise the old one.
+                            if s == n && qtc != 0.0 {
+                                h += qtc
+                                    * (g_eta[(s - 1) * n + i] * gr_j
+                                        + gr_i * g_eta[(s - 1) * n + j]);
+                            }
                         }
+                        if i == j {
+                            h += qu + if j + 1 < n { 2.0 * qdu } else { qdu };
+                        } else if i + 1 == j {
+                            h -= qdu;
+                        }
+                        p[upper_index(i, j)] = 2.0 * h;
                     }
-                    if i == j {
-                        h += qu + if j + 1 < n { 2.0 * qdu } else { qdu };
-                    } else if i + 1 == j {
-                        h -= qdu;
-                    }
-                    p[upper_index(i, j)] = 2.0 * h;
                 }
-            }
+                p
+            };
             let mut q = vec![0.0; nv];
             q[n..].fill(slack_weight);
             // The planned changes stay within `1 - dangle_margin` of the bound (0 in both
@@ -228,17 +288,41 @@ impl TorqueMpc {
                     });
                 }
             }
-            let qp = Qp::new(
-                "torque",
-                dense_upper_leading(nv, n, p),
-                q,
-                csc_from_dense(m, nv, &a),
-                b,
-                100,
-                (solver == QpSolver::ActiveSet).then_some((n, fast_rows.as_slice())),
-            )?;
+            let a = csc_from_dense(m, nv, &a);
+            let make_qp = |p: Vec<f64>| {
+                Qp::new(
+                    "torque",
+                    dense_upper_leading(nv, n, p),
+                    q.clone(),
+                    a.clone(),
+                    b.clone(),
+                    100,
+                    (solver == QpSolver::ActiveSet).then_some((n, fast_rows.as_slice())),
+                )
+            };
+            let qp = make_qp(hessian((qta, qtr, qtc)))?;
+            let braking = match dare {
+                Some(d) if scheduled => {
+                    let qp = make_qp(hessian(d))?;
+                    let hint = Vec::with_capacity(qp.state_len());
+                    Some(Braking {
+                        qp,
+                        qta: d.0,
+                        qtr: d.1,
+                        qtc: d.2,
+                        active: false,
+                        last: false,
+                        off: 0,
+                        // Whole samples; validated to at most 60 s, so the count fits.
+                        hold: (tun.terminal_lqr_hold / dt).round() as u32,
+                        hint,
+                    })
+                }
+                _ => None,
+            };
             Ok(Axis {
                 qp,
+                braking,
                 bounded,
                 dangle_max,
                 qa,
@@ -274,6 +358,12 @@ impl TorqueMpc {
         let w = self.slack_weight;
         let g_eta = &self.g_eta;
         let a = &mut self.axes[ax];
+        // The variant of this solve (docs/design.md §6.5): the scheduled DARE terminal weights
+        // and their QP while the schedule is active, the axis's own otherwise.
+        let (qta, qtr, qtc, qp) = match &mut a.braking {
+            Some(b) if b.active => (b.qta, b.qtr, b.qtc, &mut b.qp),
+            _ => (a.qta, a.qtr, a.qtc, &mut a.qp),
+        };
         // Gradient of J in tau' (q = 2 g), slacks weighted linearly.
         for r in 0..n {
             let mut g = -a.qu * inp.taup_ref[r];
@@ -281,35 +371,35 @@ impl TorqueMpc {
                 g -= a.qdu * a.prev;
             }
             for s in (r + 1)..=n {
-                let (wa, wr) = if s == n { (a.qta, a.qtr) } else { (a.qa, a.qr) };
+                let (wa, wr) = if s == n { (qta, qtr) } else { (a.qa, a.qr) };
                 let e_eta = inp.eta0 + s as f64 * dt * inp.rate0 - inp.eta_ref[s - 1];
                 let e_rate = inp.rate0 - inp.rate_ref[s - 1];
                 g += wa * g_eta[(s - 1) * n + r] * e_eta + wr * dt * e_rate;
-                if s == n && a.qtc != 0.0 {
-                    g += a.qtc * (g_eta[(s - 1) * n + r] * e_rate + dt * e_eta);
+                if s == n && qtc != 0.0 {
+                    g += qtc * (g_eta[(s - 1) * n + r] * e_rate + dt * e_eta);
                 }
             }
-            a.qp.q[r] = 2.0 * g;
+            qp.q[r] = 2.0 * g;
         }
-        a.qp.q[n..].fill(w);
+        qp.q[n..].fill(w);
         // Right-hand sides that depend on the step's data.
-        a.qp.b[2 * n] = tun.dtaup_max + a.prev;
-        a.qp.b[3 * n] = tun.dtaup_max - a.prev;
+        qp.b[2 * n] = tun.dtaup_max + a.prev;
+        qp.b[3 * n] = tun.dtaup_max - a.prev;
         let free_change = dt * inp.rate0;
         for s in 1..=n {
-            a.qp.b[4 * n + s - 1] = a.dangle_max - free_change;
-            a.qp.b[5 * n + s - 1] = a.dangle_max + free_change;
+            qp.b[4 * n + s - 1] = a.dangle_max - free_change;
+            qp.b[5 * n + s - 1] = a.dangle_max + free_change;
             if a.bounded {
                 let free = inp.eta0 + s as f64 * dt * inp.rate0;
-                a.qp.b[7 * n + s - 1] = tun.angle_max - free;
-                a.qp.b[8 * n + s - 1] = tun.angle_max + free;
+                qp.b[7 * n + s - 1] = tun.angle_max - free;
+                qp.b[8 * n + s - 1] = tun.angle_max + free;
             }
         }
-        let stats = a.qp.solve(false);
+        let stats = qp.solve(false);
         if stats.status == SolveStatus::Failed {
             a.plan.copy_within(1.., 0);
         } else {
-            a.plan.copy_from_slice(&a.qp.x[..n]);
+            a.plan.copy_from_slice(&qp.x[..n]);
         }
         // `prev` is inside `[-taup_max, taup_max]` (0 at the start, clipped on load, and the
         // result of this clip), so `lo <= prev <= hi`: the clamp is ordered (docs/design.md §6.6).
@@ -319,6 +409,34 @@ impl TorqueMpc {
         let v = if v.is_nan() { a.prev } else { v.clamp(lo, hi) };
         a.plan[0] = v;
         a.prev = v;
+        if let Some(b) = &mut a.braking {
+            // The schedule (docs/design.md §6.5): an applied input at the bound is the
+            // large-signal regime, where the printed 80 ms terminal cost chases each target and
+            // overshoots; the DARE weights from the next step on, until `hold` steps in a row
+            // have stayed off the bound (hysteresis: the swings of a cycle leave the bound
+            // between reversals, and switching back there would restart it).
+            b.last = b.active;
+            let next = if v.abs() >= tun.taup_max * (1.0 - AT_BOUND_REL) {
+                b.off = 0;
+                true
+            } else {
+                b.off = b.off.saturating_add(1);
+                b.active && b.off < b.hold
+            };
+            if next != b.active {
+                // The other QP starts from this step's active set, as the same QP would: the
+                // rows are the same, only the terminal weights differ.
+                b.hint.clear();
+                if b.active {
+                    b.qp.save(&mut b.hint);
+                    a.qp.load(&b.hint);
+                } else {
+                    a.qp.save(&mut b.hint);
+                    b.qp.load(&b.hint);
+                }
+                b.active = next;
+            }
+        }
         (v, stats)
     }
 
@@ -334,11 +452,27 @@ impl TorqueMpc {
         for a in &mut self.axes {
             a.plan.fill(0.0);
             a.prev = 0.0;
+            if let Some(b) = &mut a.braking {
+                b.active = false;
+                b.last = false;
+                b.off = 0;
+            }
         }
     }
 
+    /// The saved values: per axis the previous `tau'` and the plan, the fast paths' hints,
+    /// then per scheduled axis (`terminal_lqr_schedule`) whether the next solve is braking,
+    /// the steps off the bound and its second QP's hint (none without the option, so the
+    /// layout without it is unchanged).
     pub fn state_len(&self) -> usize {
-        3 * (self.n + 1) + self.axes.iter().map(|a| a.qp.state_len()).sum::<usize>()
+        3 * (self.n + 1)
+            + self.axes.iter().map(|a| a.qp.state_len()).sum::<usize>()
+            + self
+                .axes
+                .iter()
+                .filter_map(|a| a.braking.as_ref())
+                .map(|b| 2 + b.qp.state_len())
+                .sum::<usize>()
     }
 
     pub fn save(&self, out: &mut Vec<f64>) {
@@ -348,6 +482,11 @@ impl TorqueMpc {
         }
         for a in &self.axes {
             a.qp.save(out);
+        }
+        for b in self.axes.iter().filter_map(|a| a.braking.as_ref()) {
+            out.push(f64::from(u8::from(b.active)));
+            out.push(f64::from(b.off));
+            b.qp.save(out);
         }
     }
 
@@ -365,12 +504,23 @@ impl TorqueMpc {
             a.qp.load(&s[k..k + len]);
             k += len;
         }
+        for b in self.axes.iter_mut().filter_map(|a| a.braking.as_mut()) {
+            b.active = s[k] == 1.0;
+            b.last = b.active;
+            // A count (`as` saturates; the caller has refused non-finite values).
+            b.off = s[k + 1].max(0.0) as u32;
+            let len = b.qp.state_len();
+            b.qp.load(&s[k + 2..k + 2 + len]);
+            k += 2 + len;
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const DEG: f64 = std::f64::consts::PI / 180.0;
 
     /// `dangle_margin` (docs/design.md §5.8): a reference far ahead makes the plan ride the
     /// per-step angle-change bound; with the margin the planned first change stays within
@@ -680,6 +830,177 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A roll and pitch input toward `target` (rad) held over the horizon, from `eta0`, `rate0`.
+    fn held(n: usize, target: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        (vec![target; n], vec![0.0; n], vec![0.0; n])
+    }
+
+    /// `terminal_lqr_schedule` (docs/design.md §6.5): off the `tau'` bound the scheduled layer
+    /// is bitwise the one without the option; the step after an applied input at the bound it
+    /// solves with the DARE terminal weights (the unscheduled option's plan), and it returns to
+    /// the printed weights after `hold` steps in a row off the bound. Three layers in lock-step
+    /// (the others given the scheduled one's previous input), on both solvers.
+    #[test]
+    fn terminal_lqr_schedule_switches_at_the_bound_with_hysteresis() {
+        let dt = 0.01;
+        let base = crate::tuning::Tuning::default_tuning().torque;
+        let n = base.np;
+        for solver in [QpSolver::ActiveSet, QpSolver::Clarabel] {
+            let mut tun = base;
+            tun.terminal_lqr_qu = 40.0;
+            tun.terminal_lqr_hold = 0.05;
+            let on_tun = tun;
+            tun.terminal_lqr_schedule = true;
+            let mut sched = TorqueMpc::new(&tun, dt, 1e4, solver).unwrap();
+            let mut off = TorqueMpc::new(&base, dt, 1e4, solver).unwrap();
+            let mut on = TorqueMpc::new(&on_tun, dt, 1e4, solver).unwrap();
+            assert_eq!(sched.braking(), [false; 2]);
+            assert_eq!(off.braking(), [false; 2]);
+            assert_eq!(on.braking(), [false; 2], "unscheduled: no schedule");
+            let hold = 5;
+            // Phases: small (never at the bound), a 5° step (at the bound), then at rest on the
+            // target, long enough for the hold to run out.
+            let mut eta = [0.0f64; 2];
+            let mut rate = [0.0f64; 2];
+            let (mut at_bound_seen, mut released) = ([false; 2], [false; 2]);
+            let mut last_bound = [None::<usize>; 2];
+            for k in 0..120 {
+                let target = if k < 20 { 0.01 * DEG } else { 5.0 * DEG };
+                for ax in 0..2 {
+                    let (eta_ref, rate_ref, taup_ref) = held(n, target);
+                    let inp = AxisInput {
+                        eta0: eta[ax],
+                        rate0: rate[ax],
+                        eta_ref: &eta_ref,
+                        rate_ref: &rate_ref,
+                        taup_ref: &taup_ref,
+                    };
+                    let braking = sched.braking()[ax];
+                    off.axes[ax].prev = sched.axes[ax].prev;
+                    on.axes[ax].prev = sched.axes[ax].prev;
+                    let (v, st) = sched.step_axis(ax, &inp);
+                    let (v_off, _) = off.step_axis(ax, &inp);
+                    let (v_on, _) = on.step_axis(ax, &inp);
+                    assert_ne!(st.status, SolveStatus::Failed);
+                    if solver == QpSolver::ActiveSet {
+                        assert_eq!(st.fallbacks, 0, "step {k} axis {ax}: fell back");
+                    }
+                    let expect = if braking { v_on } else { v_off };
+                    if last_bound[ax].is_none() {
+                        // Never switched: the same QP with the same history.
+                        assert_eq!(
+                            v.to_bits(),
+                            expect.to_bits(),
+                            "{solver:?} step {k} axis {ax}: not bitwise the printed layer"
+                        );
+                    } else {
+                        // The active set handed over at a switch, where the other layer has its
+                        // own: the same optimum to rounding (active set), to Clarabel's 1e-8
+                        // stop otherwise.
+                        let tol = if solver == QpSolver::ActiveSet {
+                            1e-9
+                        } else {
+                            1e-4
+                        };
+                        assert!(
+                            (v - expect).abs() <= tol * tun.taup_max,
+                            "{solver:?} step {k} axis {ax} (braking {braking}): {v} against \
+                             {expect}"
+                        );
+                    }
+                    let at = v.abs() >= tun.taup_max * (1.0 - AT_BOUND_REL);
+                    if k < 20 {
+                        assert!(!at && !sched.braking()[ax], "small signal at the bound");
+                    }
+                    if at {
+                        at_bound_seen[ax] = true;
+                        last_bound[ax] = Some(k);
+                        assert!(sched.braking()[ax], "step {k}: at the bound, not braking");
+                    } else if let Some(b) = last_bound[ax] {
+                        // Braking for the next solve exactly while fewer than `hold` steps
+                        // have been off the bound.
+                        assert_eq!(sched.braking()[ax], k - b < hold, "step {k} axis {ax}");
+                        released[ax] |= k - b >= hold;
+                    }
+                    // The plant: the double integrator itself.
+                    eta[ax] += dt * rate[ax] + 0.5 * dt * dt * v;
+                    rate[ax] += dt * v;
+                }
+            }
+            assert_eq!(
+                at_bound_seen, [true; 2],
+                "{solver:?}: the step never reached the bound"
+            );
+            assert_eq!(
+                released, [true; 2],
+                "{solver:?}: never back to the printed weights"
+            );
+            sched.reset();
+            assert_eq!(sched.braking(), [false; 2]);
+        }
+    }
+
+    /// The schedule's state is part of the saved state (docs/design.md §6.5): a layer restored
+    /// mid-braking continues bitwise as the uninterrupted one; without the option the layout
+    /// is unchanged.
+    #[test]
+    fn terminal_lqr_schedule_state_is_saved_and_restored() {
+        let dt = 0.01;
+        let base = crate::tuning::Tuning::default_tuning().torque;
+        let n = base.np;
+        let mut tun = base;
+        tun.terminal_lqr_qu = 40.0;
+        tun.terminal_lqr_schedule = true;
+        tun.terminal_lqr_hold = 0.2;
+        let off = TorqueMpc::new(&base, dt, 1e4, QpSolver::ActiveSet).unwrap();
+        let mut a = TorqueMpc::new(&tun, dt, 1e4, QpSolver::ActiveSet).unwrap();
+        let extra: usize = (0..2).map(|ax| 2 + a.axes[ax].qp.state_len()).sum();
+        assert_eq!(a.state_len(), off.state_len() + extra);
+        let mut st = [(0.0f64, 0.0f64); 2];
+        let step = |m: &mut TorqueMpc, st: &mut [(f64, f64); 2], target: f64| -> [f64; 2] {
+            std::array::from_fn(|ax| {
+                let (eta_ref, rate_ref, taup_ref) = held(n, target);
+                let inp = AxisInput {
+                    eta0: st[ax].0,
+                    rate0: st[ax].1,
+                    eta_ref: &eta_ref,
+                    rate_ref: &rate_ref,
+                    taup_ref: &taup_ref,
+                };
+                let (v, _) = m.step_axis(ax, &inp);
+                st[ax].0 += dt * st[ax].1 + 0.5 * dt * dt * v;
+                st[ax].1 += dt * v;
+                v
+            })
+        };
+        for _ in 0..30 {
+            step(&mut a, &mut st, 5.0 * DEG);
+        }
+        assert_eq!(a.braking(), [true; 2], "braking when saved");
+        let mut saved = Vec::new();
+        a.save(&mut saved);
+        assert_eq!(saved.len(), a.state_len());
+        let mut b = TorqueMpc::new(&tun, dt, 1e4, QpSolver::ActiveSet).unwrap();
+        b.load(&saved);
+        assert_eq!(b.braking(), a.braking());
+        let mut st_b = st;
+        for k in 0..100 {
+            let target = if k < 40 {
+                -3.0 * DEG
+            } else {
+                -3.0 * DEG + 1e-4
+            };
+            let va = step(&mut a, &mut st, target);
+            let vb = step(&mut b, &mut st_b, target);
+            assert_eq!(va.map(f64::to_bits), vb.map(f64::to_bits), "step {k}");
+            assert_eq!(a.braking(), b.braking(), "step {k}");
+        }
+        let (mut sa, mut sb) = (Vec::new(), Vec::new());
+        a.save(&mut sa);
+        b.save(&mut sb);
+        assert_eq!(sa, sb);
     }
 
     #[test]
