@@ -18,7 +18,13 @@
 //!
 //! The tuning is `quad_sim::probe_tuning` (TUNING, PROBE_SET, ...) with `TQ=name=value,...` on
 //! its torque layer: `np`, `qa`, `qr` (stage angle and rate weights of roll and pitch), `qta`,
-//! `qtr` (terminal), `qu`, `qdu`, `taup_max_deg` (a diagnostic: the bound is enforced), `lqr_qu` (`terminal_lqr_qu`).
+//! `qtr` (terminal), `qu`, `qdu`, `taup_max_deg` (a diagnostic: the bound is enforced), `lqr_qu`
+//! (`terminal_lqr_qu`), `lqr_schedule` (`terminal_lqr_schedule`, 0 or 1), `lqr_hold`
+//! (`terminal_lqr_hold`, s).
+//!
+//! Every mode counts the steps at which an applied roll or pitch `tau'` sat at its bound (within
+//! 1e-9 relative, the schedule's test, docs/design.md §6.5): `at bound` (scenarios: also the
+//! largest `|tau'| / taup_max`).
 //! SEEDS: `1-20` (default) or a list `8,12,19`; TRACE_SEED prints that seed every 0.1 s from
 //! 10 s on (`FROM=t`, `EVERY=samples`).
 
@@ -57,6 +63,8 @@ fn tuning() -> Tuning {
                 "qdu" => q.qdu[..2].fill(v),
                 "taup_max_deg" => q.taup_max = v * DEG,
                 "lqr_qu" => q.terminal_lqr_qu = v,
+                "lqr_schedule" => q.terminal_lqr_schedule = v != 0.0,
+                "lqr_hold" => q.terminal_lqr_hold = v,
                 _ => panic!("TQ: no field {k}"),
             }
         }
@@ -70,9 +78,17 @@ fn tuning() -> Tuning {
 
 const DRYDEN_LENGTH: f64 = 25.0;
 
+/// Whether an applied roll or pitch `tau'` sits at the bound (the schedule's test in
+/// `mpc/torque.rs`, docs/design.md §6.5).
+fn at_bound(t: &Tuning, taup: &[f64; 3]) -> bool {
+    taup[..2]
+        .iter()
+        .any(|v| v.abs() >= t.torque.taup_max * (1.0 - 1e-9))
+}
+
 /// As `examples/dryden_probe`: IAE over 10 s, tail error, enforced violations, failed solves,
-/// fast-path fallbacks.
-fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] {
+/// fast-path fallbacks, steps with roll or pitch `tau'` at its bound.
+fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 6] {
     let tuning = tuning();
     let model = QuadParams::default();
     let reference = Arc::new(
@@ -94,11 +110,13 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] 
     let from = env("FROM").unwrap_or(DURATION);
     let every = env("EVERY").unwrap_or(10.0) as usize;
     let mut fallbacks = 0u32;
+    let mut bound_steps = 0u32;
     for k in 0..n {
         let t = k as f64 * dt;
         let y = *plant.state();
         let (cmd, diag) = ctrl.step(t, &y);
         fallbacks += diag.torque.fallbacks + diag.attitude.fallbacks;
+        bound_steps += u32::from(at_bound(&tuning, &diag.tau_prime));
         let pos_ref = reference.sample(t).pos;
         if trace && k % every == 0 && t >= from - 1e-9 {
             println!(
@@ -152,6 +170,7 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 5] 
         all.violations as f64,
         all.solver_failures as f64,
         fallbacks as f64,
+        f64::from(bound_steps),
     ]
 }
 
@@ -167,7 +186,7 @@ fn dryden_main(args: &[String]) {
     };
     let trace: Option<u64> = args.get(3).and_then(|s| s.parse().ok());
     let (a, b) = seeds.split_at(seeds.len() / 2);
-    let out: Vec<(u64, [f64; 5])> = std::thread::scope(|s| {
+    let out: Vec<(u64, [f64; 6])> = std::thread::scope(|s| {
         let h = s.spawn(|| {
             a.iter()
                 .map(|&k| (k, dryden(kind, k, sigma, trace == Some(k))))
@@ -189,11 +208,13 @@ fn dryden_main(args: &[String]) {
         .collect();
     let sum = |i: usize| out.iter().map(|(_, o)| o[i]).sum::<f64>();
     println!(
-        "{} sigma_u {sigma}: mean IAE {mean:.4}, oscillating {osc:?}, violations {}, failed {}, fallbacks {}",
+        "{} sigma_u {sigma}: mean IAE {mean:.4}, oscillating {osc:?}, violations {}, failed {}, fallbacks {}, at bound {} steps in {} seeds",
         kind.name(),
         sum(2),
         sum(3),
-        sum(4)
+        sum(4),
+        sum(5),
+        out.iter().filter(|(_, o)| o[5] > 0.0).count()
     );
     for (k, o) in &out {
         if osc.contains(k) {
@@ -209,6 +230,11 @@ fn show(kind: ControllerKind, t: &Tuning, p: &Perturbation) -> bool {
         .iter()
         .map(|row| row.diag.torque.fallbacks + row.diag.attitude.fallbacks)
         .sum();
+    let bound = r
+        .rows
+        .iter()
+        .filter(|row| at_bound(t, &row.diag.tau_prime))
+        .count();
     if let Ok(every) = std::env::var("ROA_TRACE") {
         let every: usize = every.parse().expect("ROA_TRACE: samples");
         for row in r.rows.iter().step_by(every) {
@@ -236,7 +262,7 @@ fn show(kind: ControllerKind, t: &Tuning, p: &Perturbation) -> bool {
             .fold(0.0, f64::max)
     };
     println!(
-        "{:8} dp {:?} dv {:?} eta {:?} w {:?}: settled {} late {:.4} ({:.3} {:.3} {:.3}) iae {:.3} viol {} [{}] fail {} fallbacks {fb}",
+        "{:8} dp {:?} dv {:?} eta {:?} w {:?}: settled {} late {:.4} ({:.3} {:.3} {:.3}) iae {:.3} viol {} [{}] fail {} fallbacks {fb} at bound {bound}",
         kind.name(),
         p.dp.map(|v| (v * 1000.0).round() / 1000.0),
         p.dv.map(|v| (v * 1000.0).round() / 1000.0),
@@ -403,8 +429,20 @@ fn main() {
                         .collect();
                     times.sort_by(f64::total_cmp);
                     let p50 = times.get(times.len() / 2).copied().unwrap_or(0.0);
+                    // Whether nominal tracking reaches the tau' bound (the schedule's trigger).
+                    let bound = r
+                        .rows
+                        .iter()
+                        .filter(|row| at_bound(&t, &row.diag.tau_prime))
+                        .count();
+                    let peak = r
+                        .rows
+                        .iter()
+                        .flat_map(|row| row.diag.tau_prime[..2].iter().map(|v| v.abs()))
+                        .fold(0.0, f64::max)
+                        / t.torque.taup_max;
                     println!(
-                        "{:8} scenario {}: IAE {:.17} violations {} failed {} fallbacks {fb} torque iterations/step {iters:.2} solve p50 {:.1} us",
+                        "{:8} scenario {}: IAE {:.17} violations {} failed {} fallbacks {fb} torque iterations/step {iters:.2} solve p50 {:.1} us at bound {bound} max |tau'|/taup_max {peak:.3}",
                         kind.name(),
                         sc.number(),
                         r.metrics.iae,
