@@ -90,8 +90,8 @@ const JOIN_THRESHOLD: [f64; 4] = [1e-3; 4];
 /// is made. A start at the tilt bound with a 10 deg/s tilt rate has no join that passes its
 /// check (the vehicle keeps tilting ~3 deg while it brakes); one second later the rate is
 /// braked and a join from there no longer carries the start's jerk over a long length. 0.75
-/// leaves the rate-only starts of tests/roa.rs (excess 0.53) to their first join, which
-/// re-designing would lose under the `tracking` tuning.
+/// leaves the rate start (10, -10, 10) deg/s of tests/roa.rs (excess 0.53) to its first join:
+/// re-designed, it no longer settles under the `tracking` tuning.
 const REDESIGN_EVERY: f64 = 1.0;
 const REDESIGN_COUNT: u64 = 4;
 const REDESIGN_EXCESS: f64 = 0.75;
