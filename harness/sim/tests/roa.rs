@@ -2,15 +2,18 @@
 //! return to the paper's scenario-1 reference and settle (position error under 2 cm over the
 //! last 5 s of a 30 s run) with zero enforced-bound violations and zero failed solves, from
 //! starts off it: 1 m of position and 0.5 m/s of velocity in each of 26 directions, the
-//! roll/pitch, yaw and body-rate corners, and combined starts; under the `default` and the
-//! `tracking` tuning.
+//! roll/pitch, yaw and body-rate corners, and combined starts, 40 of them with every component
+//! at its full magnitude; under the `default` and the `tracking` tuning.
 //!
-//! Release only, about 240 closed loops of 30 s (about 25 s on 2 cores):
+//! Release only, about 430 closed loops of 30 s (about 45-80 s on 2 cores):
 //! `cargo test --release -p quad-sim --test roa`.
 
 use quad_controller::controller::ControllerKind;
 use quad_controller::tuning::Tuning;
-use quad_sim::roa::{Perturbation, SETTLE_ERR, directions26, min_yaw_rate_violations, run_tuned};
+use quad_sim::roa::{
+    Perturbation, SETTLE_ERR, combined_full_starts, directions26, min_yaw_rate_violations,
+    run_tuned,
+};
 
 const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
 
@@ -176,4 +179,53 @@ fn full_yaw_with_full_rates_and_diagonal_offsets() {
             dw_deg: [-10.0, -10.0, -10.0],
         },
     ]);
+}
+
+/// Every component of the start set at its full magnitude at once: the 40 seeded starts of
+/// `roa::combined_full_starts(_, 40, 1)` (1 m and 0.5 m/s in random directions, roll and pitch
+/// ±5°, yaw ±10°, every rate ±10 °/s, none with a violation floor). Zero enforced-bound
+/// violations and zero failed solves in every run; every start settles but one per tuning, a
+/// known shortfall (docs/region-of-attraction.md, "Combined starts at full magnitude"): both
+/// controllers end in the two layers' horizontal cycle, 1.5 to 2 m late. Before the start join's
+/// re-design (docs/design.md §4.6) 23 of the 40 settled under `default`. The test names the
+/// starts that do not settle, so a change that wins or loses one shows here.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn combined_starts_at_full_magnitude() {
+    // Indices into the 40 starts that do not settle, per tuning (both controllers alike).
+    let known = |t: &Tuning| -> &'static [usize] {
+        match t.kind {
+            quad_controller::tuning::TuningKind::Tracking => &[27],
+            _ => &[0],
+        }
+    };
+    let mut problems = Vec::new();
+    for tuning in tunings() {
+        let starts = combined_full_starts(&tuning, 40, 1);
+        for kind in KINDS {
+            let mut unsettled = Vec::new();
+            for (i, p) in starts.iter().enumerate() {
+                let (v, _) = run_tuned(kind, &tuning, p).expect("run");
+                if v.violations > 0 || v.failures > 0 || v.diverged.is_some() || !v.complete {
+                    problems.push(format!(
+                        "{:?} {} start {i} {p:?}: {v:?}",
+                        tuning.kind,
+                        kind.name()
+                    ));
+                }
+                if !v.settled() {
+                    unsettled.push(i);
+                }
+            }
+            if unsettled != known(&tuning) {
+                problems.push(format!(
+                    "{:?} {}: starts not settling {unsettled:?}, expected {:?}",
+                    tuning.kind,
+                    kind.name(),
+                    known(&tuning)
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
