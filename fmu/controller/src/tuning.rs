@@ -118,7 +118,8 @@ pub struct TorqueTuning {
     /// for a 5° error), whose `P` values the horizon's end by the braking still to come. Off in
     /// every tuning: measured with `examples/torque_probe` at 40 it removes the no-join cycle and
     /// the Dryden 1.5 m/s cycles but costs the nominal tracking (scenario 2 `mpc_dob` 0.0297 ->
-    /// 0.070, scenario 1 0.0020 -> 0.0032).
+    /// 0.070, scenario 1 0.0020 -> 0.0032); `terminal_lqr_schedule` keeps the cure without
+    /// that cost.
     #[serde(default)]
     pub terminal_lqr_qu: f64,
     /// With `terminal_lqr_qu > 0`: use its terminal weights only in the large-signal regime
@@ -134,7 +135,13 @@ pub struct TorqueTuning {
     pub terminal_lqr_schedule: bool,
     /// Hold time (s) of `terminal_lqr_schedule`: how long the applied roll or pitch `tau'` must
     /// stay off its bound before that axis returns to the printed terminal weights (rounded to
-    /// whole samples; 0 in every tuning), in `[0, 60]`.
+    /// whole samples; 0 in every tuning), in `[0, 60]`. Measured with `examples/torque_probe`
+    /// at `terminal_lqr_qu = 40` (Dryden seeds 1-20, `mpc_dob` / `mpc` mean IAE): 1 s is the
+    /// value to use. Shorter holds switch back inside a cycle's swing and restart it (0.5 s:
+    /// 3 m/s 6.29 / 5.96, `mpc_dob` worse than `mpc`; 0 to 0.25 s leave seeds cycling at
+    /// 1.5 m/s); 1 s: 1.5 m/s 0.1671 / 0.1856 with no seed cycling, 3 m/s 5.75 / 5.97; longer
+    /// ones only keep the DARE cost on after the cycle has gone (2 s: `mpc` 1.5 m/s 0.1899,
+    /// 9 `mpc` seeds at 3 m/s against 7).
     #[serde(default)]
     pub terminal_lqr_hold: f64,
 }
