@@ -115,11 +115,11 @@ pub struct TorqueTuning {
     /// braking a 10 °/s rate within `taup_max` takes 0.6 s, so it chases each new target at its
     /// bound and overshoots (docs/region-of-attraction.md, "Tried and rejected"). A large `r` is
     /// the cost of a slow linear law that stays within `tau'` (at 86 its gain gives `taup_max`
-    /// for a 5° error), whose `P` values the horizon's end by the braking still to come. Off in
-    /// every tuning: measured with `examples/torque_probe` at 40 it removes the no-join cycle and
-    /// the Dryden 1.5 m/s cycles but costs the nominal tracking (scenario 2 `mpc_dob` 0.0297 ->
-    /// 0.070, scenario 1 0.0020 -> 0.0032); `terminal_lqr_schedule` keeps the cure without
-    /// that cost.
+    /// for a 5° error), whose `P` values the horizon's end by the braking still to come. 0 in
+    /// `paper`, 40 (scheduled) in `default` and `tracking`: measured with `examples/torque_probe`,
+    /// at 40 on every step it removes the no-join cycle and the Dryden 1.5 m/s cycles but costs
+    /// the nominal tracking (scenario 2 `mpc_dob` 0.0297 -> 0.070, scenario 1 0.0020 -> 0.0032);
+    /// `terminal_lqr_schedule` keeps the cure without that cost.
     #[serde(default)]
     pub terminal_lqr_qu: f64,
     /// With `terminal_lqr_qu > 0`: use its terminal weights only in the large-signal regime
@@ -129,13 +129,13 @@ pub struct TorqueTuning {
     /// cures the two-layer cycle, whose swings ride the `tau'` bound, but always on it makes the
     /// layer aim at the horizon's last target and costs the nominal tracking, which never
     /// reaches the bound (the paper scenarios: scheduled, they are bitwise those without the
-    /// option). `false` with `terminal_lqr_qu > 0`: the DARE weights on every step. Off in every
-    /// tuning.
+    /// option). `false` with `terminal_lqr_qu > 0`: the DARE weights on every step. Off in
+    /// `paper`, on in `default` and `tracking`.
     #[serde(default)]
     pub terminal_lqr_schedule: bool,
     /// Hold time (s) of `terminal_lqr_schedule`: how long the applied roll or pitch `tau'` must
     /// stay off its bound before that axis returns to the printed terminal weights (rounded to
-    /// whole samples; 0 in every tuning), in `[0, 60]`. Measured with `examples/torque_probe`
+    /// whole samples; 0 in `paper`, 1 s in `default` and `tracking`), in `[0, 60]`. Measured with `examples/torque_probe`
     /// at `terminal_lqr_qu = 40` (Dryden seeds 1-20, `mpc_dob` / `mpc` mean IAE): 1 s is the
     /// value to use. Shorter holds switch back inside a cycle's swing and restart it (0.5 s:
     /// 3 m/s 6.29 / 5.96, `mpc_dob` worse than `mpc`; 0 to 0.25 s leave seeds cycling at
@@ -264,6 +264,16 @@ impl Tuning {
         // gust of scenario 2, so neither paper scenario re-plans.
         t.join_start = 1.0;
         t.replan_err = 0.15;
+        // The two layers' horizontal cycle (docs/design.md §6.5, docs/region-of-attraction.md):
+        // once roll's or pitch's applied tau' sits at its bound, the torque layer values its
+        // horizon's end by the DARE cost-to-go of a braking law with input weight 40 (a 5 deg
+        // error asks for about 10 deg/s^2), for 1 s after it left the bound. The nominal
+        // scenarios never reach the bound (largest |tau'|/taup_max 0.85-0.91), so they are
+        // unchanged bit for bit; Dryden sigma_u 1.5 m/s no longer cycles, 3 m/s mpc_dob 7.43 ->
+        // 5.75, the combined full-magnitude starts 78/80 -> 80/80.
+        t.torque.terminal_lqr_qu = 40.0;
+        t.torque.terminal_lqr_schedule = true;
+        t.torque.terminal_lqr_hold = 1.0;
         t
     }
 
@@ -600,19 +610,20 @@ mod tests {
         assert!(t.validate().is_ok());
     }
 
-    /// The torque layer's terminal LQR option (docs/design.md §6.5) is off in every tuning and
-    /// validated: finite and >= 0.
+    /// The torque layer's terminal LQR option (docs/design.md §6.5) is off in `paper`, at 40
+    /// in `default` and `tracking`, and validated: finite and >= 0.
     #[test]
-    fn terminal_lqr_option_is_off_and_validated() {
+    fn terminal_lqr_option_is_set_per_tuning_and_validated() {
         for k in TuningKind::ALL {
+            let want = if k == TuningKind::Paper { 0.0 } else { 40.0 };
             assert_eq!(
                 Tuning::of_kind(k).torque.terminal_lqr_qu,
-                0.0,
+                want,
                 "{}",
                 k.name()
             );
         }
-        let mut t = Tuning::default_tuning();
+        let mut t = Tuning::paper();
         for r in [-1.0, f64::NAN, f64::INFINITY] {
             t.torque.terminal_lqr_qu = r;
             assert!(t.validate().is_err(), "terminal_lqr_qu {r}");
@@ -631,24 +642,30 @@ mod tests {
         t.torque.terminal_lqr_qu = 0.0;
         assert!(t.validate().is_ok());
         // A tuning saved before the field existed reads as off.
-        let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
+        let json = serde_json::to_string(&Tuning::paper()).unwrap();
         let old = json.replace(",\"terminal_lqr_qu\":0.0", "");
         assert_ne!(old, json);
         let back: Tuning = serde_json::from_str(&old).unwrap();
-        assert_eq!(back, Tuning::default_tuning());
+        assert_eq!(back, Tuning::paper());
     }
 
-    /// The scheduled terminal LQR (docs/design.md §6.5) is off in every tuning, needs
-    /// `terminal_lqr_qu > 0`, has a finite hold time in `[0, 60]` s, and a tuning saved before
-    /// its fields existed reads as off.
+    /// The scheduled terminal LQR (docs/design.md §6.5) is off in `paper`, on with a 1 s hold
+    /// in `default` and `tracking`, needs `terminal_lqr_qu > 0`, has a finite hold time in
+    /// `[0, 60]` s, and a tuning saved before its fields existed reads as off.
     #[test]
-    fn terminal_lqr_schedule_is_off_and_validated() {
+    fn terminal_lqr_schedule_is_set_per_tuning_and_validated() {
         for k in TuningKind::ALL {
             let q = Tuning::of_kind(k).torque;
-            assert!(!q.terminal_lqr_schedule, "{}", k.name());
-            assert_eq!(q.terminal_lqr_hold, 0.0, "{}", k.name());
+            let on = k != TuningKind::Paper;
+            assert_eq!(q.terminal_lqr_schedule, on, "{}", k.name());
+            assert_eq!(
+                q.terminal_lqr_hold,
+                if on { 1.0 } else { 0.0 },
+                "{}",
+                k.name()
+            );
         }
-        let mut t = Tuning::default_tuning();
+        let mut t = Tuning::paper();
         t.torque.terminal_lqr_schedule = true;
         assert!(t.validate().is_err(), "schedule without terminal_lqr_qu");
         t.torque.terminal_lqr_qu = 40.0;
@@ -664,14 +681,14 @@ mod tests {
             assert!(t.validate().is_err(), "hold {h}, schedule off");
             t.torque.terminal_lqr_schedule = true;
         }
-        let json = serde_json::to_string(&Tuning::default_tuning()).unwrap();
+        let json = serde_json::to_string(&Tuning::paper()).unwrap();
         let old = json.replace(
             ",\"terminal_lqr_schedule\":false,\"terminal_lqr_hold\":0.0",
             "",
         );
         assert_ne!(old, json);
         let back: Tuning = serde_json::from_str(&old).unwrap();
-        assert_eq!(back, Tuning::default_tuning());
+        assert_eq!(back, Tuning::paper());
     }
 
     /// `tracking` is `default` with the sampled-angle options on (docs/design.md §6b.8), valid,

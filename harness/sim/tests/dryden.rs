@@ -156,10 +156,12 @@ impl Table {
     }
 }
 
-/// What holds (docs/design.md §5.6): `mpc_dob`'s mean IAE is no worse than `mpc`'s at sigma_u
-/// = 0.5, 1 and 1.5 m/s, no `mpc_dob` seed ends in a sustained oscillation at 0.5 and 1 m/s,
+/// What holds (docs/design.md §5.6, §6.5): `mpc_dob`'s mean IAE is no worse than `mpc`'s at
+/// every intensity, no `mpc_dob` seed ends in a sustained oscillation at 0.5, 1 and 1.5 m/s,
 /// and no run at any of the four intensities breaks an enforced bound or fails a solve; under
-/// the `default` and the `tracking` tuning (docs/design.md §5.8, §6b.8).
+/// the `default` and the `tracking` tuning (docs/design.md §5.8, §6b.8). Before the torque
+/// layer's scheduled terminal cost (§6.5) two seeds cycled at 1.5 m/s and `mpc_dob` was worse
+/// than `mpc` at 3 m/s (7.43 against 6.57).
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only")]
 fn observer_no_worse_than_mpc_under_dryden_turbulence() {
@@ -167,13 +169,13 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
         let t = measure(tuning);
         let mut problems = t.problems.clone();
         for (sigma, mean, osc) in &t.rows {
-            if *sigma <= 1.5 && mean[1] > mean[0] {
+            if mean[1] > mean[0] {
                 problems.push(format!(
                     "sigma_u {sigma}: mpc_dob mean IAE {:.4} above mpc's {:.4}",
                     mean[1], mean[0]
                 ));
             }
-            if *sigma <= 1.0 && !osc[1].is_empty() {
+            if *sigma <= 1.5 && !osc[1].is_empty() {
                 problems.push(format!(
                     "sigma_u {sigma}: mpc_dob seeds {:?} in a sustained oscillation",
                     osc[1]
@@ -191,12 +193,12 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
     }
 }
 
-/// Known shortfall (docs/design.md §5.6): the whole of issue 10 item 2. At sigma_u = 3 m/s
-/// `mpc_dob`'s mean IAE is above `mpc`'s and every seed of both ends in a sustained cycle; at
-/// 1.5 m/s two `mpc_dob` seeds do (the horizontal cycle of the two layers, in still air, with
-/// the estimate back at zero).
+/// Known shortfall (docs/design.md §5.6, §6.5): the whole of issue 10 item 2. At sigma_u = 3 m/s
+/// 7 of the 20 seeds of `mpc_dob` (and of `mpc`) still end off the path 15 s after the
+/// turbulence: most in the vertical cycle of the rate-limited thrust (1-4 m of height error,
+/// the thrust at a bound), one in the horizontal cycle with a planned angle at its bound.
 #[test]
-#[ignore = "known shortfall: sigma_u 1.5 and 3 m/s (docs/design.md §5.6)"]
+#[ignore = "known shortfall: sigma_u 3 m/s, 7 seeds (docs/design.md §5.6)"]
 fn observer_no_worse_than_mpc_and_no_sustained_oscillation_at_every_intensity() {
     let t = measure(Tuning::default_tuning());
     let bad = t

@@ -79,16 +79,34 @@ fn per_step(
     steps: usize,
     input_delay: usize,
 ) -> Vec<(u64, u64, u64)> {
+    per_step_from(kind, tuning, steps, input_delay, |_| {})
+        .into_iter()
+        .map(|(a, f, fb, _)| (a, f, fb))
+        .collect()
+}
+
+/// As `per_step`, from the reference's first point changed by `perturb`; also whether the
+/// step's roll or pitch `tau'` sat at its bound (where the torque layer's terminal cost
+/// switches, docs/design.md §6.5).
+fn per_step_from(
+    kind: ControllerKind,
+    tuning: &Tuning,
+    steps: usize,
+    input_delay: usize,
+    perturb: impl Fn(&mut State),
+) -> Vec<(u64, u64, u64, bool)> {
     let model = QuadParams::default();
     let reference =
         Arc::new(reference_for(tuning, &model, ReferenceConfig::default()).expect("reference"));
     let mut c =
         build_controller_with_delay(kind, tuning, &model, reference.clone(), input_delay).unwrap();
-    let init = State {
+    let mut init = State {
         pos: reference.sample(0.0).pos,
         ..State::default()
     };
+    perturb(&mut init);
     let mut plant = Plant::new(model, init, Scenario::Two.wind(), 1e-3).unwrap();
+    let bound = tuning.torque.taup_max * (1.0 - 1e-9);
     let mut out = Vec::with_capacity(steps);
     for k in 0..steps {
         let y = *plant.state();
@@ -97,10 +115,65 @@ fn per_step(
             allocs,
             frees,
             u64::from(d.attitude.fallbacks + d.torque.fallbacks),
+            d.tau_prime[..2].iter().any(|t| t.abs() >= bound),
         ));
         plant.step(&cmd, [0.0; 3], tuning.dt).unwrap();
     }
     out
+}
+
+/// Off the reference, where the loop rides its bounds: the torque layer's scheduled terminal
+/// cost switches (docs/design.md §6.5) and the joins are designed and re-designed inside the
+/// step (§4.6). 0.233 m off in x with no join (the old cycle's threshold), and the corner start
+/// of 5 deg roll and pitch, 10 deg yaw, 10 deg/s on every axis (a start join no length makes
+/// feasible, re-designed at 1 s and 2 s), and 1 m + 0.5 m/s along the diagonal (a start join):
+/// no step allocates or falls back, and in the first two `tau'` does sit at its bound, so the
+/// switch is exercised.
+#[test]
+fn mpc_steps_off_the_reference_allocate_nothing() {
+    let mut no_join = Tuning::default_tuning();
+    no_join.join_start = 0.0;
+    no_join.replan_err = 0.0;
+    let starts: [(&str, Tuning, fn(&mut State)); 4] = [
+        ("0.233 m, no join", no_join, |s| s.pos[0] += 0.233),
+        ("corner", Tuning::default_tuning(), |s| {
+            s.eta = [5.0, 5.0, 10.0].map(|v| v * std::f64::consts::PI / 180.0);
+            s.omega = [10.0; 3].map(|v| v * std::f64::consts::PI / 180.0);
+        }),
+        ("corner, tracking", Tuning::tracking(), |s| {
+            s.eta = [5.0, 5.0, 10.0].map(|v| v * std::f64::consts::PI / 180.0);
+            s.omega = [10.0; 3].map(|v| v * std::f64::consts::PI / 180.0);
+        }),
+        ("1 m, 0.5 m/s diagonal", Tuning::default_tuning(), |s| {
+            let c = 1.0 / 3f64.sqrt();
+            for i in 0..3 {
+                s.pos[i] += c;
+                s.vel[i] += 0.5 * c;
+            }
+        }),
+    ];
+    for (what, tuning, perturb) in &starts {
+        for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+            let counts = per_step_from(kind, tuning, 2500, 0, perturb);
+            for (k, &(a, f, fb, _)) in counts.iter().enumerate() {
+                assert_eq!(
+                    (a, f, fb),
+                    (0, 0, 0),
+                    "{} {what} step {k}: allocations, frees, fallbacks",
+                    kind.name()
+                );
+            }
+            // The diagonal start's join keeps the tilt off the tau' bound; the others ride it.
+            let at_bound = counts.iter().filter(|c| c.3).count();
+            if !what.starts_with("1 m") {
+                assert!(
+                    at_bound > 0,
+                    "{} {what}: tau' never at its bound",
+                    kind.name()
+                );
+            }
+        }
+    }
 }
 
 /// QP solves per step of the two-layer controller: attitude + three torque axes.

@@ -183,49 +183,12 @@ fn full_yaw_with_full_rates_and_diagonal_offsets() {
 
 /// Every component of the start set at its full magnitude at once: the 40 seeded starts of
 /// `roa::combined_full_starts(_, 40, 1)` (1 m and 0.5 m/s in random directions, roll and pitch
-/// ±5°, yaw ±10°, every rate ±10 °/s, none with a violation floor). Zero enforced-bound
-/// violations and zero failed solves in every run; every start settles but one per tuning, a
-/// known shortfall (docs/region-of-attraction.md, "Combined starts at full magnitude"): both
-/// controllers end in the two layers' horizontal cycle, 1.5 to 2 m late. Before the start join's
-/// re-design (docs/design.md §4.6) 23 of the 40 settled under `default`. The test names the
-/// starts that do not settle, so a change that wins or loses one shows here.
+/// ±5°, yaw ±10°, every rate ±10 °/s, none with a violation floor) settle with zero
+/// enforced-bound violations and zero failed solves. Before the start join's re-design
+/// (docs/design.md §4.6) 23 of the 40 settled under `default`; before the torque layer's
+/// scheduled terminal cost (§6.5) 39.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only")]
 fn combined_starts_at_full_magnitude() {
-    // Indices into the 40 starts that do not settle, per tuning (both controllers alike).
-    let known = |t: &Tuning| -> &'static [usize] {
-        match t.kind {
-            quad_controller::tuning::TuningKind::Tracking => &[27],
-            _ => &[0],
-        }
-    };
-    let mut problems = Vec::new();
-    for tuning in tunings() {
-        let starts = combined_full_starts(&tuning, 40, 1);
-        for kind in KINDS {
-            let mut unsettled = Vec::new();
-            for (i, p) in starts.iter().enumerate() {
-                let (v, _) = run_tuned(kind, &tuning, p).expect("run");
-                if v.violations > 0 || v.failures > 0 || v.diverged.is_some() || !v.complete {
-                    problems.push(format!(
-                        "{:?} {} start {i} {p:?}: {v:?}",
-                        tuning.kind,
-                        kind.name()
-                    ));
-                }
-                if !v.settled() {
-                    unsettled.push(i);
-                }
-            }
-            if unsettled != known(&tuning) {
-                problems.push(format!(
-                    "{:?} {}: starts not settling {unsettled:?}, expected {:?}",
-                    tuning.kind,
-                    kind.name(),
-                    known(&tuning)
-                ));
-            }
-        }
-    }
-    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    check(&combined_full_starts(&Tuning::default_tuning(), 40, 1));
 }
