@@ -122,6 +122,9 @@ fn per_step_from(
     out
 }
 
+/// A named start: its tuning and how it changes the state at the reference's first point.
+type Start = (&'static str, Tuning, fn(&mut State));
+
 /// Off the reference, where the loop rides its bounds: the torque layer's scheduled terminal
 /// cost switches (docs/design.md §6.5) and the joins are designed and re-designed inside the
 /// step (§4.6). 0.233 m off in x with no join (the old cycle's threshold), and the corner start
@@ -134,7 +137,7 @@ fn mpc_steps_off_the_reference_allocate_nothing() {
     let mut no_join = Tuning::default_tuning();
     no_join.join_start = 0.0;
     no_join.replan_err = 0.0;
-    let starts: [(&str, Tuning, fn(&mut State)); 4] = [
+    let starts: [Start; 4] = [
         ("0.233 m, no join", no_join, |s| s.pos[0] += 0.233),
         ("corner", Tuning::default_tuning(), |s| {
             s.eta = [5.0, 5.0, 10.0].map(|v| v * std::f64::consts::PI / 180.0);
