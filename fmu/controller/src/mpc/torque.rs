@@ -518,6 +518,17 @@ impl TorqueMpc {
 
 #[cfg(test)]
 mod tests {
+    /// `default` without the scheduled terminal cost (docs/design.md §6.5): the printed `Qtx`
+    /// on every step, the layer these tests were written for; the terminal LQR tests switch it
+    /// on themselves.
+    fn default_unscheduled() -> crate::tuning::Tuning {
+        let mut t = crate::tuning::Tuning::default_tuning();
+        t.torque.terminal_lqr_qu = 0.0;
+        t.torque.terminal_lqr_schedule = false;
+        t.torque.terminal_lqr_hold = 0.0;
+        t
+    }
+
     use super::*;
 
     const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -529,7 +540,7 @@ mod tests {
     fn angle_change_margin_keeps_the_plan_inside_the_bound() {
         let dt = 0.01;
         for margin in [0.0, 1e-3] {
-            let mut tun = crate::tuning::Tuning::default_tuning().torque;
+            let mut tun = default_unscheduled().torque;
             tun.dangle_margin = margin;
             let mut mpc = TorqueMpc::new(&tun, dt, 1e4, QpSolver::default()).unwrap();
             let n = tun.np;
@@ -569,7 +580,7 @@ mod tests {
     }
 
     fn condensed_cost_and_rows_match_simulation_with(lqr_qu: f64) {
-        let mut tun = crate::tuning::Tuning::default_tuning().torque;
+        let mut tun = default_unscheduled().torque;
         tun.qdu = [0.2, 0.3, 0.4];
         tun.terminal_lqr_qu = lqr_qu;
         let dt = 0.01;
@@ -695,13 +706,9 @@ mod tests {
         // docs/design.md §12.1: the fast path drops the slack variables and treats the angle and
         // angle-change rows as exact L1 soft rows; from states far enough off that those rows
         // are violated at the optimum it must give Clarabel's plan.
-        let mut lqr = crate::tuning::Tuning::default_tuning();
+        let mut lqr = default_unscheduled();
         lqr.torque.terminal_lqr_qu = 40.0;
-        for tuning in [
-            crate::tuning::Tuning::default_tuning(),
-            crate::tuning::Tuning::paper(),
-            lqr,
-        ] {
+        for tuning in [default_unscheduled(), crate::tuning::Tuning::paper(), lqr] {
             let tun = tuning.torque;
             let n = tun.np;
             let mut fast = TorqueMpc::new(&tun, 0.01, 1e4, QpSolver::ActiveSet).unwrap();
@@ -782,7 +789,7 @@ mod tests {
     fn terminal_lqr_cost_makes_the_first_input_the_lqr_law() {
         use nalgebra::DMatrix;
         let dt = 0.01;
-        let base = crate::tuning::Tuning::default_tuning().torque;
+        let base = default_unscheduled().torque;
         assert_eq!(base.qdu, [0.0; 3]);
         let n = base.np;
         let zeros = vec![0.0; n];
@@ -845,7 +852,7 @@ mod tests {
     #[test]
     fn terminal_lqr_schedule_switches_at_the_bound_with_hysteresis() {
         let dt = 0.01;
-        let base = crate::tuning::Tuning::default_tuning().torque;
+        let base = default_unscheduled().torque;
         let n = base.np;
         for solver in [QpSolver::ActiveSet, QpSolver::Clarabel] {
             let mut tun = base;
@@ -948,7 +955,7 @@ mod tests {
     #[test]
     fn terminal_lqr_schedule_state_is_saved_and_restored() {
         let dt = 0.01;
-        let base = crate::tuning::Tuning::default_tuning().torque;
+        let base = default_unscheduled().torque;
         let n = base.np;
         let mut tun = base;
         tun.terminal_lqr_qu = 40.0;
@@ -1005,7 +1012,7 @@ mod tests {
 
     #[test]
     fn failed_solve_falls_back_to_the_shifted_plan() {
-        let tun = crate::tuning::Tuning::default_tuning().torque;
+        let tun = default_unscheduled().torque;
         let n = tun.np;
         let mut mpc = TorqueMpc::new(&tun, 0.01, 1e4, QpSolver::default()).unwrap();
         let eta_ref = vec![0.01; n];
