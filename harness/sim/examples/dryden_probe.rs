@@ -19,9 +19,9 @@ use quad_controller::reference::ReferenceConfig;
 use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
-use quad_sim::{DURATION, bounds_of, dryden_wind, paper_bounds, sample_of};
+use quad_sim::{DURATION, bounds_of, dryden_wind, sample_of};
 use std::sync::Arc;
-use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
+use study_metrics::SETTLE_TOLERANCE;
 
 const RUN_LENGTH: f64 = 25.0;
 
@@ -124,28 +124,15 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
         }
         taup_prev = diag.tau_prime;
     }
-    let n10 = ((DURATION / dt).round() as usize).min(samples.len());
     let hover = model.hover_thrust();
-    let m10 = study_metrics::compute(
-        &samples[..n10],
-        dt,
-        hover,
-        &bounds_of(&tuning),
-        &paper_bounds(),
-    );
-    let all = study_metrics::compute(&samples, dt, hover, &bounds_of(&tuning), &paper_bounds());
+    let all = quad_sim::dryden_figures(&samples, &tuning, hover, RUN_LENGTH - dt);
     if all.violations > 0 {
         let v = study_metrics::violations(&samples, &bounds_of(&tuning), hover);
         for (name, c) in &v.per_bound {
             println!("  seed {seed}: {name} {} (worst {:.3e})", c.count, c.worst);
         }
     }
-    (
-        m10.iae,
-        study_metrics::tail_error(&samples, RUN_LENGTH - dt, SETTLE_WINDOW),
-        all.violations,
-        all.solver_failures,
-    )
+    (all.iae, all.tail, all.violations, all.failures)
 }
 
 fn main() {

@@ -36,9 +36,9 @@ use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
 use quad_sim::roa::{Perturbation, combined_full_starts, run_tuned};
-use quad_sim::{DURATION, Scenario, bounds_of, dryden_wind, paper_bounds, sample_of};
+use quad_sim::{DURATION, Scenario, bounds_of, dryden_wind, sample_of};
 use std::sync::Arc;
-use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
+use study_metrics::SETTLE_TOLERANCE;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
@@ -148,16 +148,8 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 6] 
             break;
         }
     }
-    let n10 = ((DURATION / dt).round() as usize).min(samples.len());
     let hover = model.hover_thrust();
-    let m10 = study_metrics::compute(
-        &samples[..n10],
-        dt,
-        hover,
-        &bounds_of(&tuning),
-        &paper_bounds(),
-    );
-    let all = study_metrics::compute(&samples, dt, hover, &bounds_of(&tuning), &paper_bounds());
+    let all = quad_sim::dryden_figures(&samples, &tuning, hover, DRYDEN_LENGTH - dt);
     if all.violations > 0 {
         let v = study_metrics::violations(&samples, &bounds_of(&tuning), hover);
         for (name, c) in &v.per_bound {
@@ -165,10 +157,10 @@ fn dryden(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> [f64; 6] 
         }
     }
     [
-        m10.iae,
-        study_metrics::tail_error(&samples, DRYDEN_LENGTH - dt, SETTLE_WINDOW),
+        all.iae,
+        all.tail,
         all.violations as f64,
-        all.solver_failures as f64,
+        all.failures as f64,
         fallbacks as f64,
         f64::from(bound_steps),
     ]

@@ -137,6 +137,39 @@ pub fn probe_tuning() -> Result<Tuning, String> {
     Ok(t)
 }
 
+/// What a Dryden run of `tests/dryden.rs` and its probes reports (docs/design.md §5.6): the IAE
+/// over the scenario's first [`DURATION`] seconds (the turbulence), the position error over the
+/// last `SETTLE_WINDOW` seconds of the whole run (still air), and the enforced-bound
+/// violations and failed solves over the whole run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DrydenFigures {
+    pub iae: f64,
+    pub tail: f64,
+    pub violations: usize,
+    pub failures: usize,
+}
+
+/// [`DrydenFigures`] of `samples` (one per `tuning.dt` from 0), the hover thrust `hover`, the
+/// tail ending at `last_t`, the time of the run's last sample.
+pub fn dryden_figures(
+    samples: &[Sample],
+    tuning: &Tuning,
+    hover: f64,
+    last_t: f64,
+) -> DrydenFigures {
+    let dt = tuning.dt;
+    let n10 = ((DURATION / dt).round() as usize).min(samples.len());
+    let bounds = bounds_of(tuning);
+    let m10 = study_metrics::compute(&samples[..n10], dt, hover, &bounds, &paper_bounds());
+    let all = study_metrics::compute(samples, dt, hover, &bounds, &paper_bounds());
+    DrydenFigures {
+        iae: m10.iae,
+        tail: study_metrics::tail_error(samples, last_t, study_metrics::SETTLE_WINDOW),
+        violations: all.violations,
+        failures: all.solver_failures,
+    }
+}
+
 /// The metrics' sample of one control step: the measured state `y` at `t`, the reference
 /// position, the command and what the controller reports of its step.
 pub fn sample_of(

@@ -18,9 +18,9 @@ use quad_controller::tuning::Tuning;
 use quad_model::QuadParams;
 use quad_plant::plant::DEFAULT_MAX_STEP;
 use quad_plant::{Plant, Wind, WindModel};
-use quad_sim::{DURATION, bounds_of, dryden_wind, paper_bounds, sample_of};
+use quad_sim::{DURATION, dryden_wind, sample_of};
 use std::sync::Arc;
-use study_metrics::{SETTLE_TOLERANCE, SETTLE_WINDOW};
+use study_metrics::SETTLE_TOLERANCE;
 
 const SIGMAS: [f64; 4] = [0.5, 1.0, 1.5, 3.0];
 const SEEDS: u64 = 20;
@@ -65,21 +65,12 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
             .step(&cmd, w, dt)
             .unwrap_or_else(|e| panic!("{} seed {seed} sigma {sigma}: {e}", kind.name()));
     }
-    let n10 = (DURATION / dt).round() as usize;
-    let hover = model.hover_thrust();
-    let m10 = study_metrics::compute(
-        &samples[..n10],
-        dt,
-        hover,
-        &bounds_of(&tuning),
-        &paper_bounds(),
-    );
-    let all = study_metrics::compute(&samples, dt, hover, &bounds_of(&tuning), &paper_bounds());
+    let f = quad_sim::dryden_figures(&samples, &tuning, model.hover_thrust(), RUN_LENGTH - dt);
     Outcome {
-        iae: m10.iae,
-        tail: study_metrics::tail_error(&samples, RUN_LENGTH - dt, SETTLE_WINDOW),
-        violations: all.violations,
-        failures: all.solver_failures,
+        iae: f.iae,
+        tail: f.tail,
+        violations: f.violations,
+        failures: f.failures,
     }
 }
 

@@ -241,13 +241,7 @@ impl TwoLayerMpc {
             && dist(&self.track.sample(t)) > self.tuning.replan_err
         {
             let start = Instant::now();
-            let d = if self.obs.is_some() {
-                d_hat
-            } else {
-                self.d_prior
-            };
-            let thrust = self.att.u_prev()[0];
-            let init = join::vehicle_derivs(&self.model, y.pos, y.vel, y.eta, eta_dot, thrust, d);
+            let init = self.vehicle_derivs_now(y, eta_dot, d_hat);
             self.design_join(t, init);
             self.stats.replans += 1;
             self.armed = false;
@@ -287,16 +281,23 @@ impl TwoLayerMpc {
             return false;
         }
         let start = Instant::now();
+        let init = self.vehicle_derivs_now(y, eta_dot, d_hat);
+        self.design_join(t, init);
+        self.record_design_time(start);
+        true
+    }
+
+    /// The vehicle's position, velocity, acceleration and jerk for a join designed in flight:
+    /// the held thrust, the measured attitude and rates, and the disturbance the controller
+    /// believes in (the observer's estimate, else the prior of `T_prev0`).
+    fn vehicle_derivs_now(&self, y: &State, eta_dot: [f64; 3], d_hat: [f64; 3]) -> [[f64; 3]; 4] {
         let d = if self.obs.is_some() {
             d_hat
         } else {
             self.d_prior
         };
         let thrust = self.att.u_prev()[0];
-        let init = join::vehicle_derivs(&self.model, y.pos, y.vel, y.eta, eta_dot, thrust, d);
-        self.design_join(t, init);
-        self.record_design_time(start);
-        true
+        join::vehicle_derivs(&self.model, y.pos, y.vel, y.eta, eta_dot, thrust, d)
     }
 
     fn start_join(&mut self, t: f64, y: &State, eta_dot: [f64; 3]) {
