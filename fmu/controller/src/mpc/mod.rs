@@ -39,7 +39,12 @@ const STATE_TAG: f64 = 2.0e6 + 17.0;
 pub struct TwoLayerMpc {
     kind: ControllerKind,
     dt: f64,
+    /// The model the layers use: `nominal` with the mass the held thrust implies
+    /// (`set_previous_thrust`, docs/design.md §5.6).
     model: QuadParams,
+    /// The model the controller was built with.
+    nominal: QuadParams,
+    obs_cfg: ObserverConfig,
     /// The base reference, joined from the vehicle's state when that was off it.
     track: Tracked,
     tuning: Tuning,
@@ -156,6 +161,8 @@ impl TwoLayerMpc {
             },
             dt,
             model: *model,
+            nominal: *model,
+            obs_cfg: *cfg,
             track: {
                 let mut track = Tracked::new(reference);
                 track.reserve_horizon(na + 1);
@@ -199,6 +206,25 @@ impl TwoLayerMpc {
     }
 
     /// Steps of the in-flight re-plan's cooldown.
+    /// Rebuilds the layers, the joins' limits and the observer for `model` (the nominal one with
+    /// another mass), keeping the base reference; a model that fails to build leaves the
+    /// controller as it was (it cannot: the mass is finite and > 0, the rest validated).
+    fn rebuild_for(&mut self, model: &QuadParams) {
+        if model == &self.model {
+            return;
+        }
+        if let Ok(mut fresh) = Self::with_observer_config(
+            &self.tuning,
+            model,
+            self.track.base().clone(),
+            self.obs.is_some(),
+            &self.obs_cfg,
+        ) {
+            fresh.nominal = self.nominal;
+            *self = fresh;
+        }
+    }
+
     fn cooldown_steps(&self) -> u64 {
         (self.tuning.replan_cooldown / self.dt).round() as u64
     }
@@ -471,7 +497,21 @@ impl Controller for TwoLayerMpc {
     /// the thrust `T_prev0` feels the vertical disturbance `g - T_prev0/m` against the model, so
     /// the estimate starts there instead of at zero (zero when `T_prev0` is the model's hover).
     /// The thrust is clipped into `[T_min, T_max]` (a non-finite one is ignored).
+    ///
+    /// The layers take the mass the held thrust implies, `T_prev0 / g` (docs/design.md §5.6):
+    /// a vehicle at rest held by `T_prev0` has that mass whatever the model says, and a model
+    /// of the right mass tracks as the nominal loop does, where an observer can only learn the
+    /// difference after the vehicle has sagged.
     fn set_previous_thrust(&mut self, thrust: f64) {
+        if thrust.is_finite() {
+            let a = &self.tuning.attitude;
+            let held = thrust.clamp(a.t_min, a.t_max);
+            let mut model = self.nominal;
+            if held != self.nominal.hover_thrust() {
+                model.m = held / self.nominal.g;
+            }
+            self.rebuild_for(&model);
+        }
         self.att.set_previous_thrust(thrust);
         let held = self.att.u_prev()[0];
         self.d_prior = [0.0, 0.0, self.model.g - held / self.model.m];
@@ -487,6 +527,8 @@ impl Controller for TwoLayerMpc {
     }
 
     fn reset(&mut self) {
+        let nominal = self.nominal;
+        self.rebuild_for(&nominal);
         self.att.reset();
         self.tq.reset();
         if let Some(o) = &mut self.obs {
