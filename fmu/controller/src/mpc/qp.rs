@@ -37,6 +37,20 @@ pub(crate) fn settings(max_iter: u32) -> DefaultSettings<f64> {
     }
 }
 
+/// Clarabel to 1e-12, at least 400 iterations: the accurate reference solve (`Tuning::qp_solver
+/// = Clarabel`, the replay's reference). At 1e-8 the solutions of these QPs still move in the 6th
+/// digit, which at the scenario-1 IAE of 1.4e-5 is 3e-4 of it (`tests/fast_qp.rs`).
+pub(crate) fn accurate_settings(max_iter: u32) -> DefaultSettings<f64> {
+    DefaultSettings {
+        tol_gap_abs: 1e-12,
+        tol_gap_rel: 1e-12,
+        tol_feas: 1e-12,
+        tol_ktratio: 1e-10,
+        max_iter: max_iter.max(400),
+        ..settings(max_iter)
+    }
+}
+
 /// Dense upper triangle of an `n x n` matrix in CSC order (column by column, rows `0..=j`):
 /// the pattern of a condensed Hessian, every entry of which can be nonzero.
 pub(crate) fn dense_upper(n: usize, nzval: Vec<f64>) -> CscMatrix<f64> {
@@ -349,7 +363,8 @@ fn clarabel(
 }
 
 impl Qp {
-    /// `fast`: the fast path's rows over the leading `nf` variables (`None`: Clarabel alone).
+    /// `fast`: the fast path's rows over the leading `nf` variables (`None`: Clarabel alone, to
+    /// the accurate tolerances; as the fast path's fallback to Clarabel's 1e-8 defaults).
     pub fn new(
         layer: &'static str,
         p: CscMatrix<f64>,
@@ -359,7 +374,12 @@ impl Qp {
         max_iter: u32,
         fast: Option<(usize, &[FastRow])>,
     ) -> Result<Self, ControllerError> {
-        Self::with_settings(layer, p, q, a, b, fast, settings(max_iter))
+        let settings = if fast.is_some() {
+            settings(max_iter)
+        } else {
+            accurate_settings(max_iter)
+        };
+        Self::with_settings(layer, p, q, a, b, fast, settings)
     }
 
     /// As [`Qp::new`], with Clarabel's settings given (the replay's accurate reference solve).

@@ -8,10 +8,9 @@
 //! (`fmu/controller/tests/qp_replay.rs`) compares them on the committed recording.
 
 use super::TwoLayerMpc;
-use super::qp::{FastRow, Qp, settings};
+use super::qp::{FastRow, Qp, accurate_settings, settings};
 use crate::controller::{ControllerError, SolveStatus};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::DefaultSettings;
 use serde::{Deserialize, Serialize};
 
 /// A CSC matrix as plain vectors (serialisable).
@@ -243,16 +242,8 @@ impl QpReplay {
                 settings,
             )
         };
-        // The reference: Clarabel alone, to 1e-12 (the controller's fallback stops at 1e-8,
-        // where solutions of these QPs still move in the 6th digit).
-        let accurate = DefaultSettings {
-            tol_gap_abs: 1e-12,
-            tol_gap_rel: 1e-12,
-            tol_feas: 1e-12,
-            tol_ktratio: 1e-10,
-            max_iter: 400,
-            ..settings(seq.max_iter)
-        };
+        // The reference: Clarabel alone, to 1e-12 (`qp::accurate_settings`).
+        let accurate = accurate_settings(seq.max_iter);
         Ok(Self {
             both: build(
                 rows.as_ref().map(|(nf, r)| (*nf, r.as_slice())),
