@@ -1,7 +1,7 @@
 //! The tunings of docs/design.md §6b. `paper` is Tables 1-2 as printed (in SI units and radians);
 //! `default` changes only what docs/design.md §9/§9b and this project's measurements show must change.
 //! Every departure is listed in the README's tuning table with its measured effect. `tracking` is
-//! `default` with the sampled-angle top layer of docs/design.md §5.8 (§6b.8).
+//! another name of `default` (docs/design.md §6b.8), kept for the runs that name it.
 
 use quad_model::field;
 use serde::{Deserialize, Serialize};
@@ -35,8 +35,8 @@ impl TuningKind {
             }
             Self::Paper => "Tables 1-2 exactly as printed",
             Self::Tracking => {
-                "default with the sampled-angle top layer (docs/design.md §5.8, §6b.8): \
-                 nominal tracking ~100x finer, some robustness margin traded"
+                "the same as default (docs/design.md §6b.8): the name of its sampled-angle \
+                 top layer before default took it over"
             }
         }
     }
@@ -274,25 +274,27 @@ impl Tuning {
         t.torque.terminal_lqr_qu = 40.0;
         t.torque.terminal_lqr_schedule = true;
         t.torque.terminal_lqr_hold = 1.0;
-        t
-    }
-
-    /// `default` with the layers' timing made consistent (docs/design.md §5.6 "Where the
-    /// scenario-1 error comes from", §5.8, §6b.8): the top layer plans sampled angles, step 0
-    /// from the measured angle rate, the torque layer aims the plan's correction 0.65 of a step
-    /// ahead and plans angle changes 1e-5 inside their bound. Scenario 1 IAE 1.4e-5 instead of
-    /// 0.0020; what it costs is measured in §5.8 (larger cycles under strong turbulence).
-    pub fn tracking() -> Self {
-        let mut t = Self::default_tuning();
-        t.kind = TuningKind::Tracking;
+        // The layers' timing made consistent (docs/design.md §5.6 "Where the scenario-1 error
+        // comes from", §5.8): the top layer plans the angles as samples the torque layer is to
+        // reach, step 0 from the measured angle rate. Scenario 1 IAE 0.0020 -> 1.4e-5, scenario
+        // 2 0.0297 -> 0.0224. No lead of the plan's correction: with the scheduled terminal cost
+        // above, the Dryden cycles that a lead of 0.65 traded scenario 2 for (0.0262) are gone
+        // at every lead (§5.8's table).
         t.attitude.sampled_angles = true;
-        // §5.8's table: 0.55-1.1 keep the region-of-attraction grid and the asserted Dryden
-        // test; 0.65 has the best scenario 2 (0.0262) with the fewest Dryden 1.5 m/s cycles.
-        t.attitude.correction_lead = 0.65;
+        t.attitude.correction_lead = 0.0;
         t.attitude.first_step_from_rate = true;
         // §5.8: the CTC's held torque moves the plant up to 1.7e-7 of the bound off the ZOH
         // prediction; the margin keeps a plan on the bound from landing just past it.
         t.torque.dangle_margin = 1e-5;
+        t
+    }
+
+    /// The name of the tuning that made the layers' timing consistent before `default` took it
+    /// over (docs/design.md §5.8): the same tuning as `default`, kept so that runs and FMU
+    /// set-ups that name it still load.
+    pub fn tracking() -> Self {
+        let mut t = Self::default_tuning();
+        t.kind = TuningKind::Tracking;
         t
     }
 
@@ -583,15 +585,21 @@ mod tests {
     use super::*;
 
     /// The sampled-angle options and the torque layer's angle-change margin are validated
-    /// (docs/design.md §5.8); both tunings have them off.
+    /// (docs/design.md §5.8); on in `default`, off in `paper`.
     #[test]
     fn sampled_angle_options_and_angle_change_margin_are_validated() {
-        for t in [Tuning::default_tuning(), Tuning::paper()] {
-            assert!(!t.attitude.sampled_angles && !t.attitude.first_step_from_rate);
-            assert_eq!(t.torque.dangle_margin, 0.0);
-            assert!(t.validate().is_ok());
-        }
-        let mut t = Tuning::default_tuning();
+        let p = Tuning::paper();
+        assert!(!p.attitude.sampled_angles && !p.attitude.first_step_from_rate);
+        assert_eq!(p.torque.dangle_margin, 0.0);
+        assert!(p.validate().is_ok());
+        let d = Tuning::default_tuning();
+        assert!(d.attitude.sampled_angles && d.attitude.first_step_from_rate);
+        assert_eq!(
+            (d.attitude.correction_lead, d.torque.dangle_margin),
+            (0.0, 1e-5)
+        );
+        assert!(d.validate().is_ok());
+        let mut t = Tuning::paper();
         t.attitude.first_step_from_rate = true;
         assert!(
             t.validate().is_err(),
@@ -691,10 +699,10 @@ mod tests {
         assert_eq!(back, Tuning::paper());
     }
 
-    /// `tracking` is `default` with the sampled-angle options on (docs/design.md §6b.8), valid,
-    /// and reached by its name like the others.
+    /// `tracking` is `default` under its old name (docs/design.md §6b.8), valid, and reached by
+    /// its name like the others.
     #[test]
-    fn tracking_is_default_with_the_sampled_angle_options() {
+    fn tracking_is_default_under_another_name() {
         let t = Tuning::tracking();
         assert!(t.validate().is_ok());
         assert_eq!(t.kind, TuningKind::Tracking);
@@ -702,17 +710,8 @@ mod tests {
         for k in TuningKind::ALL {
             assert_eq!(TuningKind::from_name(k.name()), Some(k));
         }
-        assert!(t.attitude.sampled_angles && t.attitude.first_step_from_rate);
-        assert_eq!(
-            (t.attitude.correction_lead, t.torque.dangle_margin),
-            (0.65, 1e-5)
-        );
         let mut back = t;
         back.kind = TuningKind::Default;
-        back.attitude.sampled_angles = false;
-        back.attitude.first_step_from_rate = false;
-        back.attitude.correction_lead = 0.0;
-        back.torque.dangle_margin = 0.0;
         assert_eq!(back, Tuning::default_tuning());
     }
 }

@@ -25,7 +25,7 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// The changes from `paper` to `default`, in the order the README's table applies them.
 type Change = (&'static str, fn(&mut Tuning));
-const VARIANTS: [Change; 5] = [
+const VARIANTS: [Change; 6] = [
     ("attitude Np 10 -> 20", |t| t.attitude.np = 20),
     ("torque Qu x 0.01", |t| {
         t.torque.qu = t.torque.qu.map(|q| q * 0.01)
@@ -40,6 +40,14 @@ const VARIANTS: [Change; 5] = [
     ("attitude terminal velocity weights Qtx 1 -> 200", |t| {
         t.attitude.qtx[3..].fill(200.0)
     }),
+    (
+        "sampled angles, step 0 from the measured rate (docs/design.md §5.8)",
+        |t| {
+            t.attitude.sampled_angles = true;
+            t.attitude.first_step_from_rate = true;
+            t.torque.dangle_margin = 1e-5;
+        },
+    ),
 ];
 
 #[derive(Parser, Debug)]

@@ -9,7 +9,7 @@
 //! in a sustained oscillation (a cycle the loop keeps up by itself), whatever the turbulence
 //! forced before. The IAE is the scenario's, over the first 10 s.
 //!
-//! Release only, 320 closed loops of 25 s (both tunings): `cargo test --release -p quad-sim --test dryden`.
+//! Release only, 160 closed loops of 25 s: `cargo test --release -p quad-sim --test dryden`.
 
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::ControllerKind;
@@ -149,14 +149,14 @@ impl Table {
 
 /// What holds (docs/design.md §5.6, §6.5): `mpc_dob`'s mean IAE is no worse than `mpc`'s at
 /// every intensity, no `mpc_dob` seed ends in a sustained oscillation at 0.5, 1 and 1.5 m/s,
-/// and no run at any of the four intensities breaks an enforced bound or fails a solve; under
-/// the `default` and the `tracking` tuning (docs/design.md §5.8, §6b.8). Before the torque
+/// and no run at any of the four intensities breaks an enforced bound or fails a solve, under
+/// the `default` tuning (`tracking` is its other name, docs/design.md §6b.8). Before the torque
 /// layer's scheduled terminal cost (§6.5) two seeds cycled at 1.5 m/s and `mpc_dob` was worse
 /// than `mpc` at 3 m/s (7.43 against 6.57).
 #[test]
 #[cfg_attr(debug_assertions, ignore = "release only")]
 fn observer_no_worse_than_mpc_under_dryden_turbulence() {
-    for tuning in [Tuning::default_tuning(), Tuning::tracking()] {
+    for tuning in [Tuning::default_tuning()] {
         let t = measure(tuning);
         let mut problems = t.problems.clone();
         for (sigma, mean, osc) in &t.rows {
@@ -185,11 +185,11 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
 }
 
 /// Known shortfall (docs/design.md §5.6, §6.5): the whole of issue 10 item 2. At sigma_u = 3 m/s
-/// 7 of the 20 seeds of `mpc_dob` (and of `mpc`) still end off the path 15 s after the
+/// 8 of the 20 seeds of `mpc_dob` (and of `mpc`) still end off the path 15 s after the
 /// turbulence: most in the vertical cycle of the rate-limited thrust (1-4 m of height error,
 /// the thrust at a bound), one in the horizontal cycle with a planned angle at its bound.
 #[test]
-#[ignore = "known shortfall: sigma_u 3 m/s, 7 seeds (docs/design.md §5.6)"]
+#[ignore = "known shortfall: sigma_u 3 m/s, 8 seeds (docs/design.md §5.6)"]
 fn observer_no_worse_than_mpc_and_no_sustained_oscillation_at_every_intensity() {
     let t = measure(Tuning::default_tuning());
     let bad = t

@@ -3,9 +3,9 @@
 //! last 5 s of a 30 s run) with zero enforced-bound violations and zero failed solves, from
 //! starts off it: 1 m of position and 0.5 m/s of velocity in each of 26 directions, the
 //! roll/pitch, yaw and body-rate corners, and combined starts, 40 of them with every component
-//! at its full magnitude; under the `default` and the `tracking` tuning.
+//! at its full magnitude; under the `default` tuning (`tracking` is its other name).
 //!
-//! Release only, about 430 closed loops of 30 s (about 45-80 s on 2 cores):
+//! Release only, about 215 closed loops of 30 s (about 25-40 s on 2 cores):
 //! `cargo test --release -p quad-sim --test roa`.
 
 use quad_controller::controller::ControllerKind;
@@ -17,13 +17,13 @@ use quad_sim::roa::{
 
 const KINDS: [ControllerKind; 2] = [ControllerKind::Mpc, ControllerKind::MpcDob];
 
-/// The tunings with a region of attraction to keep: `default` and `tracking` (docs/design.md
-/// §5.8, §6b.8); `paper` has no joining reference and is the paper's controller.
-fn tunings() -> [Tuning; 2] {
-    [Tuning::default_tuning(), Tuning::tracking()]
+/// The tunings with a region of attraction to keep: `default` (`tracking` is its other name,
+/// docs/design.md §6b.8); `paper` has no joining reference and is the paper's controller.
+fn tunings() -> [Tuning; 1] {
+    [Tuning::default_tuning()]
 }
 
-/// Runs every start for both controllers under both tunings; fails with the list of those that
+/// Runs every start for both controllers under the tunings; fails with the list of those that
 /// did not settle.
 fn check(starts: &[Perturbation]) {
     let mut failed = Vec::new();
