@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::scorecard::{ScoreRow, markdown};
+use crate::scorecard::{ScoreRow, figure, markdown};
 use crate::study::{PAPER_IAE, PAPER_STEP_TIME, StudyRun};
 
 /// The markers around a generated section of README.md: `name` and the command that writes it.
@@ -109,16 +109,16 @@ pub fn section(runs: &[StudyRun], results: &Path) -> String {
             Some((t, _)) => format!("diverged at {t:.2} s"),
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {} / {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} / {} | {} | {} |\n",
             r.spec
                 .scenario
                 .paper
                 .map_or(r.spec.scenario_label(), |n| n.to_string()),
             r.spec.controller,
             r.spec.tuning,
-            m.iae,
-            m.rmse,
-            m.max_err,
+            figure(m.iae, 4),
+            figure(m.rmse, 4),
+            figure(m.max_err, 4),
             m.violations,
             m.violations_paper,
             m.solver_failures,

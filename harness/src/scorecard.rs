@@ -110,7 +110,18 @@ fn best_of(rows: &[ScoreRow], scenario: &str) -> Option<f64> {
 }
 
 fn opt(v: Option<f64>, prec: usize) -> String {
-    v.map_or("-".into(), |x| format!("{x:.prec$}"))
+    v.map_or("-".into(), |x| figure(x, prec))
+}
+
+/// `x` with `prec` decimals, or with three significant digits where those decimals would show
+/// fewer than two of them (an IAE of 1.4e-5 is not "0.0000").
+pub fn figure(x: f64, prec: usize) -> String {
+    let prec_i = i32::try_from(prec).unwrap_or(i32::MAX);
+    if x != 0.0 && x.is_finite() && x.abs() < 10f64.powi(1 - prec_i) {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.prec$}")
+    }
 }
 
 /// The scorecard as a text table.

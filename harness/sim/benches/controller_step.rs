@@ -35,11 +35,8 @@ fn main() -> Result<(), String> {
     if std::env::args().any(|a| a == "--setup-only") {
         return Ok(());
     }
-    for tuning in [
-        Tuning::default_tuning(),
-        Tuning::paper(),
-        Tuning::tracking(),
-    ] {
+    // `tracking` is `default` under another name (docs/design.md §6b.8).
+    for tuning in [Tuning::default_tuning(), Tuning::paper()] {
         let reference = Arc::new(
             reference_for(&tuning, &model, ReferenceConfig::default())
                 .or_else(|_| {

@@ -88,7 +88,7 @@ fn main() {
                 };
                 let m = &r.metrics;
                 line += &format!(
-                    " | m{f:.3}: IAE {:.4} max {:.3} v{} f{} p50 {:.0}{}",
+                    " | m{f:.3}: IAE {:.3e} max {:.3} v{} f{} p50 {:.0}{}",
                     m.iae,
                     m.max_err,
                     m.violations,

@@ -644,8 +644,10 @@ mod tests {
             )
             .expect("lazy QP");
             assert!(lazy.solver.is_none(), "built before any fallback");
-            // The construction-time solver of before, updated and solved as it was.
-            let eager = Qp::new("test", p.clone(), q, a, b, 100, None).expect("eager QP");
+            // The construction-time solver of before, updated and solved as it was (at the
+            // fallback's settings; Clarabel alone now solves to `accurate_settings`).
+            let eager = Qp::with_settings("test", p.clone(), q, a, b, None, settings(100))
+                .expect("eager QP");
             let mut eager = eager.solver.expect("built at construction");
             for step in 0..6 {
                 let update_p = step % 3 != 2;
