@@ -25,6 +25,14 @@ use study_metrics::SETTLE_TOLERANCE;
 
 const RUN_LENGTH: f64 = 25.0;
 
+/// The run's length (s): `RUN=s` to look past the test's 25 s.
+fn run_length() -> f64 {
+    std::env::var("RUN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(RUN_LENGTH)
+}
+
 /// IAE over 10 s, tail error, enforced violations and failed solves (as `tests/dryden.rs`).
 fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, usize, usize) {
     // TUNING, PROBE_SET, SAMPLED_LEAD, ... (`quad_sim::probe_tuning`).
@@ -46,7 +54,7 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
     let mut plant = Plant::new(model, start, WindModel::None, DEFAULT_MAX_STEP).expect("plant");
     let mut wind = Wind::new(dryden_wind(seed, sigma)).expect("wind");
     let dt = tuning.dt;
-    let n = (RUN_LENGTH / dt).round() as usize;
+    let n = (run_length() / dt).round() as usize;
     let mut samples = Vec::with_capacity(n);
     // FROM=t: the trace starts at t (s), 10 s by default.
     let from: f64 = std::env::var("FROM")
@@ -125,7 +133,7 @@ fn run(kind: ControllerKind, seed: u64, sigma: f64, trace: bool) -> (f64, f64, u
         taup_prev = diag.tau_prime;
     }
     let hover = model.hover_thrust();
-    let all = quad_sim::dryden_figures(&samples, &tuning, hover, RUN_LENGTH - dt);
+    let all = quad_sim::dryden_figures(&samples, &tuning, hover, run_length() - dt);
     if all.violations > 0 {
         let v = study_metrics::violations(&samples, &bounds_of(&tuning), hover);
         for (name, c) in &v.per_bound {
