@@ -502,10 +502,11 @@ pub fn summary(rows: &[Row], header: &[String], def: &Definition) -> String {
         let (t1, t1_mean) = sorted("violations_paper");
         let fails: f64 = ok.iter().map(|r| num(r, "solver_failures")).sum();
         lines.push(format!(
-            "{c:<10} {:>4} {errors:>6} {diverged:>8} {iae_mean:>9.4} {:>9.4} {:>9.4} {vio_mean:>9.1} {:>8.0} {:>10.0} {t1_mean:>8.1} {:>8.0} {fails:>12.0}",
+            "{c:<10} {:>4} {errors:>6} {diverged:>8} {:>9} {:>9} {:>9} {vio_mean:>9.1} {:>8.0} {:>10.0} {t1_mean:>8.1} {:>8.0} {fails:>12.0}",
             ok.len(),
-            percentile(&iae, 95.0),
-            iae[iae.len() - 1],
+            crate::scorecard::figure(iae_mean, 4),
+            crate::scorecard::figure(percentile(&iae, 95.0), 4),
+            crate::scorecard::figure(iae[iae.len() - 1], 4),
             percentile(&vio, 95.0),
             vio[vio.len() - 1],
             t1[t1.len() - 1],
