@@ -718,6 +718,37 @@ fn writing_every_start_value_keeps_the_selected_tuning() {
     assert_eq!(got[2], paper[2], "T_min stays the paper's");
 }
 
+/// `T_prev0` at its start value stands for the model's hover `model_m g` (docs/fmu-interface.md,
+/// "Tuning and overrides"): with `model_m = 0.52` and `T_prev0` left, or written at its start
+/// value as a tool does, it reads `0.52 g` and the run is bitwise the one with `T_prev0 = 0.52 g`
+/// set; any other value is used as given.
+#[test]
+fn previous_thrust_at_its_start_value_is_the_models_hover() {
+    let m = Model::open(CONTROLLER);
+    let o = m.outputs();
+    let start = 0.5 * 9.81;
+    let hover = 0.52 * 9.81;
+    let fly = |params: &[P]| {
+        let c = m.instantiate("t_prev0_rule");
+        c.initialize(params);
+        let read = c.get_r("T_prev0");
+        for k in 0..50 {
+            c.step_ok(k);
+        }
+        (read, c.record(&o))
+    };
+    let kind = P::I("controller", 2);
+    let (r_left, left) = fly(&[kind, P::R("model_m", 0.52)]);
+    let (r_start, written) = fly(&[kind, P::R("model_m", 0.52), P::R("T_prev0", start)]);
+    let (r_set, set) = fly(&[kind, P::R("model_m", 0.52), P::R("T_prev0", hover)]);
+    assert_eq!((r_left, r_start, r_set), (hover, hover, hover));
+    assert_eq!(left, set);
+    assert_eq!(written, set);
+    // Another value is used as given.
+    let (r_other, _) = fly(&[kind, P::R("model_m", 0.52), P::R("T_prev0", 5.0)]);
+    assert_eq!(r_other, 5.0);
+}
+
 /// A `&'static str` for a parameter name (the test's `P` holds static names).
 fn leak(s: &str) -> &'static str {
     Box::leak(s.to_string().into_boxed_str())
@@ -737,6 +768,15 @@ fn previous_thrust_far_from_hover_runs_through_the_fmu() {
             let c = m.instantiate("t_prev0");
             c.initialize(&[P::I("controller", kind), P::R("T_prev0", t_prev0)]);
             let (t_min, t_max) = (c.get_r("T_min"), c.get_r("T_max"));
+            // Before the first step the command is the held thrust, clipped as every command is:
+            // a Jacobi master applies it over the first step.
+            let (s, t) = c.get_real(&[t_vr]);
+            c.ok(s, "fmi2GetReal(T) before the first step");
+            assert_eq!(
+                t[0],
+                t_prev0.clamp(t_min, t_max),
+                "controller {kind}, T_prev0 = {t_prev0}: resting thrust"
+            );
             for k in 0..100 {
                 c.step_ok(k);
                 let (s, t) = c.get_real(&[t_vr]);

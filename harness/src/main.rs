@@ -216,7 +216,9 @@ struct StudyArgs {
     #[arg(long)]
     tuning: Option<String>,
     /// FMU.NAME=VALUE (FMU: controller or plant), repeatable: applied after the scenario's
-    /// values, with the linked quantities kept consistent (docs/scenarios.md).
+    /// values; the start position still follows the waypoints (docs/scenarios.md §6), but a
+    /// plant mass set here leaves the controller's T_prev0 (use the scenario's
+    /// `vehicle.mass_factor`, or set controller.T_prev0 too).
     #[arg(long = "set", value_name = "FMU.NAME=VALUE", num_args = 1..)]
     set: Vec<String>,
     /// One JSON object per line (docs/metrics.md, "JSON lines") instead of the table.

@@ -111,7 +111,7 @@ impl Built {
             times.last().map_or(f64::NAN, |w| w[3]),
             s.spline_degree,
             s.model.m,
-            s.t_prev0,
+            s.t_prev0_in_force(),
             s.input_delay,
         )
     }
@@ -172,16 +172,17 @@ impl QuadControllerFmu {
             usize::try_from(settings.input_delay).unwrap_or(usize::MAX),
         )
         .map_err(|e| ModelError::Inconsistent(e.to_string()))?;
-        if !(settings.t_prev0.is_finite() && settings.t_prev0 > 0.0) {
+        let t_prev0 = settings.t_prev0_in_force();
+        if !(t_prev0.is_finite() && t_prev0 > 0.0) {
             return Err(ModelError::invalid(
                 "T_prev0",
-                settings.t_prev0,
+                t_prev0,
                 "must be finite and > 0 N",
             ));
         }
         // docs/design.md §7: at rest, previous inputs at hover; the hover that really holds the
         // vehicle, which a controller with a mass error in its model does not know (§11).
-        ctrl.set_previous_thrust(settings.t_prev0);
+        ctrl.set_previous_thrust(t_prev0);
         Ok(Built {
             settings: settings.clone(),
             tuning,
@@ -190,11 +191,15 @@ impl QuadControllerFmu {
         })
     }
 
-    /// The outputs at a sample where no tick ran yet: the previous (hover) command, the
-    /// reference at `t`.
-    fn resting_outputs(settings: &Settings, reference: &Reference, t: f64) -> Outputs {
+    /// The outputs at a sample where no tick ran yet: the previous (hover) command clipped into
+    /// the tuning's `[T_min, T_max]` as every controller clips it (a Jacobi master applies this
+    /// command over the first step), the reference at `t`.
+    fn resting_outputs(b: &Built, t: f64) -> Outputs {
+        let (settings, reference) = (&b.settings, &b.reference);
+        let a = &b.tuning.attitude;
+        // Ordered: the tuning is validated in `build` (0 <= t_min < t_max).
         let cmd = Wrench {
-            thrust: settings.t_prev0,
+            thrust: settings.t_prev0_in_force().clamp(a.t_min, a.t_max),
             tau: [0.0; 3],
         };
         Outputs {
@@ -225,7 +230,17 @@ impl Model for QuadControllerFmu {
 
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), ModelError> {
         let built = Self::build(&self.s)?;
-        self.out = Self::resting_outputs(&self.s, &built.reference, built.reference.t_start());
+        self.out = Self::resting_outputs(&built, built.reference.t_start());
+        let (t_prev0, a) = (self.s.t_prev0_in_force(), &built.tuning.attitude);
+        if !(a.t_min..=a.t_max).contains(&t_prev0) {
+            log.warning(&format!(
+                "T_prev0 = {t_prev0} N is outside [T_min, T_max] = [{}, {}] N: the controller \
+                 starts from the nearest bound, {} N",
+                a.t_min,
+                a.t_max,
+                t_prev0.clamp(a.t_min, a.t_max)
+            ));
+        }
         // Some tools cannot set enumerations (docs/fmu-interface.md): say what runs.
         log.info(&built.describe());
         self.built = Some(built);
@@ -578,13 +593,13 @@ fn declaration() -> Result<Declaration<QuadControllerFmu>, String> {
     .unit("rad")
     .display_unit("deg")
     .description("Constant yaw reference");
-    b.real_field("T_prev0", |m: &M| &m.s, |m| &mut m.s, |s| s.t_prev0, |s, v| s.t_prev0 = v)
+    b.real_field("T_prev0", |m: &M| &m.s, |m| &mut m.s, |s| s.t_prev0_in_force(), |s, v| s.t_prev0 = v)
         .parameter()
         .start(defaults.t_prev0)
         .min(settings::T_PREV0_RANGE.0)
         .max(settings::T_PREV0_RANGE.1)
         .unit("N")
-        .description("Thrust applied before the start: the hover that holds the vehicle at rest (default: m g of the default plant). Set it to the plant's m g when the plant's mass differs; the controller's model_m need not know it");
+        .description("Thrust applied before the start: the hover that holds the vehicle at rest. Its start value stands for the model's hover model_m g; set it to the plant's m g when the plant's mass differs from model_m. The MPC controllers take their mass from it (T_prev0 / g)");
     b.build()
 }
 

@@ -158,6 +158,20 @@ pub(crate) struct Settings {
     pub(crate) input: State,
 }
 
+impl Settings {
+    /// `T_prev0` in force: its declared start value (the default plant's hover) stands for the
+    /// controller model's hover `model_m g`, so a `model_m` set alone is also the thrust the
+    /// vehicle is held by, and a tool writing every start value cannot change that; any other
+    /// value is used as given (docs/fmu-interface.md, "Tuning and overrides").
+    pub(crate) fn t_prev0_in_force(&self) -> f64 {
+        if self.t_prev0.to_bits() == QuadParams::default().hover_thrust().to_bits() {
+            self.model.hover_thrust()
+        } else {
+            self.t_prev0
+        }
+    }
+}
+
 /// The number of Real tunables: the elements of every field of `Tuning::FIELDS`.
 pub(crate) fn tunable_count() -> usize {
     Tuning::FIELDS.iter().map(|f| f.len()).sum()

@@ -52,12 +52,10 @@ pub fn build_controller_with_delay(
     if input_delay == 0 {
         return Ok(inner);
     }
-    Ok(Box::new(DelayCompensated::new(
-        inner,
-        model,
-        tuning.dt,
-        input_delay,
-    )?))
+    Ok(Box::new(
+        DelayCompensated::new(inner, model, tuning.dt, input_delay)?
+            .with_thrust_box(tuning.attitude.t_min, tuning.attitude.t_max),
+    ))
 }
 
 /// The reference a controller with `tuning` tracks: `cfg` (waypoints, times, degree, yaw) with

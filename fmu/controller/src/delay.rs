@@ -77,7 +77,12 @@ pub fn validate_input_delay(input_delay: i64) -> Result<usize, ControllerError> 
 /// A controller whose commands are computed for the time the master will apply them.
 pub struct DelayCompensated {
     inner: Box<dyn Controller>,
+    /// The prediction's model: `nominal` with the mass the held thrust implies
+    /// (`set_previous_thrust`).
     model: QuadParams,
+    nominal: QuadParams,
+    /// `[T_min, T_max]` (N): the held thrust is clipped into it, as by every controller.
+    thrust_box: (f64, f64),
     dt: f64,
     delay: usize,
     /// Commands sent and not yet applied, oldest first; `pending[..delay]` is used.
@@ -111,6 +116,8 @@ impl DelayCompensated {
         Ok(Self {
             inner,
             model: *model,
+            nominal: *model,
+            thrust_box: (0.0, f64::INFINITY),
             dt,
             delay,
             pending: [hover(model.hover_thrust()); MAX_INPUT_DELAY],
@@ -119,6 +126,16 @@ impl DelayCompensated {
             has_one_step: false,
             alpha: 1.0 - (-DISTURBANCE_BANDWIDTH * dt).exp(),
         })
+    }
+
+    /// The tuning's thrust bounds `[t_min, t_max]` (N, ordered, `Tuning::validate`): the held
+    /// thrust of `set_previous_thrust` is clipped into them, as the wrapped controller clips
+    /// its own (docs/design.md §11).
+    pub fn with_thrust_box(mut self, t_min: f64, t_max: f64) -> Self {
+        if t_min.is_finite() && t_max.is_finite() && 0.0 <= t_min && t_min < t_max {
+            self.thrust_box = (t_min, t_max);
+        }
+        self
     }
 
     pub fn input_delay(&self) -> usize {
@@ -188,6 +205,7 @@ impl Controller for DelayCompensated {
 
     fn reset(&mut self) {
         self.inner.reset();
+        self.model = self.nominal;
         self.pending = [hover(self.model.hover_thrust()); MAX_INPUT_DELAY];
         self.d_hat = [0.0; 3];
         self.one_step = State::default();
@@ -196,10 +214,21 @@ impl Controller for DelayCompensated {
 
     /// The thrust before the start is also the thrust of the hover command the master applies
     /// until the first commands arrive (the study's delayed loop and a Jacobi master alike).
+    ///
+    /// The prediction takes the mass the held thrust implies, `T / g` (docs/design.md §5.6), as
+    /// the two-layer MPC does: a vehicle held at rest by `T` has that mass whatever `model_m`
+    /// says, and a prediction with another mass than the plant's drifts by the difference over
+    /// every delayed sample.
     fn set_previous_thrust(&mut self, thrust: f64) {
         self.inner.set_previous_thrust(thrust);
         if thrust.is_finite() {
-            self.pending = [hover(thrust); MAX_INPUT_DELAY];
+            let (lo, hi) = self.thrust_box;
+            let held = thrust.clamp(lo, hi);
+            self.model = self.nominal;
+            if held > 0.0 && held != self.nominal.hover_thrust() {
+                self.model.m = held / self.nominal.g;
+            }
+            self.pending = [hover(held); MAX_INPUT_DELAY];
         }
     }
 
@@ -389,8 +418,10 @@ mod tests {
         }
     }
 
-    /// The thrust before the start is the hover command's: the first prediction from rest holds
-    /// the vehicle only if it uses `T_prev0`.
+    /// The thrust before the start is the hover command's and the hover of the predicted vehicle
+    /// (its mass is `T_prev0 / g`): from rest the prediction holds the vehicle at rest whatever
+    /// `T_prev0` is, with the thrust in flight `T_prev0`, and a vehicle of the model's mass would
+    /// climb under it. `reset` returns to the model's mass.
     #[test]
     fn previous_thrust_is_the_hover_command_in_flight() {
         let m = QuadParams::default();
@@ -400,11 +431,19 @@ mod tests {
             ..State::default()
         };
         assert_eq!(c.predicted(&rest), rest);
-        c.set_previous_thrust(m.hover_thrust() + 0.1);
+        let held = m.hover_thrust() + 0.1;
+        c.set_previous_thrust(held);
+        assert!(c.pending.iter().all(|w| w.thrust == held));
         let x = c.predicted(&rest);
-        assert!(x.vel[2] > 0.0 && x.pos[2] > 5.0, "{x:?}");
+        assert!(
+            x.vel[2].abs() < 1e-12 && (x.pos[2] - 5.0).abs() < 1e-12,
+            "{x:?}"
+        );
+        let nominal = predict(&m, &rest, &c.pending[0], [0.0; 3], c.dt);
+        assert!(nominal.vel[2] > 0.0, "{nominal:?}");
         c.reset();
         assert_eq!(c.predicted(&rest), rest);
+        assert!(c.pending.iter().all(|w| w.thrust == m.hover_thrust()));
     }
 
     /// Save in the middle of a delayed run, continue; a fresh wrapper loading the state (and the

@@ -115,6 +115,56 @@ fn compensated_jacobi_loop_is_within_1_3x_of_gauss_seidel() {
     }
 }
 
+/// The same against a plant of another mass than the model's, `T_prev0` its hover: the MPC
+/// controllers take that mass for their layers (docs/design.md §5.6) and the prediction of
+/// `input_delay` takes it too. Measured through the FMUs before the prediction took it: `mpc_dob`
+/// scenario 1 at x1.04, 0.0083 against 2.0e-5 undelayed (415x); now 1.01x.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "closed-loop runs are release-only")]
+fn compensated_jacobi_loop_is_within_1_3x_for_a_plant_of_another_mass() {
+    let s = setup();
+    for f in [0.98, 1.04] {
+        let mut plant = s.model;
+        plant.m *= f;
+        for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+            for sc in Scenario::ALL {
+                let build = |d: usize| {
+                    build_controller_with_delay(kind, &s.tuning, &s.model, s.reference.clone(), d)
+                        .expect("controller")
+                };
+                let fly = |ctrl: &mut dyn Controller, plant_delay: usize| {
+                    let opts = RunOptions {
+                        plant_delay,
+                        ..RunOptions::default()
+                    };
+                    quad_sim::run_with_options(sc, ctrl, &s.tuning, &plant, &s.reference, &opts)
+                        .expect("run")
+                };
+                let gs = fly(build(0).as_mut(), 0);
+                let comp = fly(build(1).as_mut(), 1);
+                let ratio = comp.metrics.iae / gs.metrics.iae;
+                eprintln!(
+                    "mass x{f} {} scenario {}: IAE {:.3e} / {:.3e} (x{ratio:.3})",
+                    kind.name(),
+                    sc.number(),
+                    gs.metrics.iae,
+                    comp.metrics.iae
+                );
+                assert!(comp.diverged.is_none(), "{:?}", comp.diverged);
+                assert_eq!(comp.metrics.violations, 0, "mass x{f} {}", kind.name());
+                assert!(
+                    ratio <= 1.3,
+                    "mass x{f} {} scenario {}: compensated IAE {} is {ratio:.3} x the undelayed {}",
+                    kind.name(),
+                    sc.number(),
+                    comp.metrics.iae,
+                    gs.metrics.iae
+                );
+            }
+        }
+    }
+}
+
 /// `input_delay = 0` is today's controller, bitwise: through the builder, through an explicit
 /// zero-delay wrapper, and through the study's general run with default options.
 #[test]
