@@ -81,8 +81,11 @@ def test_param_is_applied_and_bad_params_are_readable_errors(fmu_dir):
     b = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"model_m": 0.55})
     assert ("QuadController", "model_m", 0.55) in b.assignments
     assert a.metrics["iae"] != b.metrics["iae"]
-    # The thrust before the start is the plant's hover (T_prev0), whatever the model believes.
-    assert b.hover_thrust == pytest.approx(0.5 * 9.81)
+    # T_prev0 left at its start value stands for the model's hover (docs/fmu-interface.md,
+    # "Tuning and overrides"), so a model mass set alone is also the thrust the vehicle is held by.
+    assert b.hover_thrust == pytest.approx(0.55 * 9.81)
+    e = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"model_m": 0.55, "T_prev0": 5.0})
+    assert e.hover_thrust == 5.0
     d = cosim.run(1, "pid", stop_time=1.0, fmu_dir=fmu_dir, params={"m": 0.55, "T_prev0": 0.55 * 9.81})
     assert d.hover_thrust == pytest.approx(0.55 * 9.81)
     # Enumeration by item name, applied to the plant only.
