@@ -79,6 +79,16 @@ pub struct AttitudeTuning {
     /// (docs/design.md §5.8). The plan's first sample then enters the model from step 1 on.
     #[serde(default)]
     pub first_step_from_rate: bool,
+    /// The large-signal regime of the two layers (docs/design.md §5.9): once a planned roll or
+    /// pitch applied sits at its bound, the input weights of both angles are this many times
+    /// `qu` until no planned angle has been at its bound for `saturated_hold` (s). `<= 1`: off
+    /// (the paper's fixed weights). The top layer's 0.2 s horizon asks for the full tilt for any
+    /// error above about 2 cm and reverses it at the angle-rate bound, faster than `tau'` can;
+    /// weighing the angles more there slows those swings to what the inner loop follows.
+    #[serde(default)]
+    pub saturated_qu_factor: f64,
+    #[serde(default)]
+    pub saturated_hold: f64,
 }
 
 /// Lower layer (docs/design.md §6): state `[eta; eta_dot]`, input `tau'`.
@@ -210,6 +220,8 @@ impl Tuning {
                 sampled_angles: false,
                 correction_lead: 0.0,
                 first_step_from_rate: false,
+                saturated_qu_factor: 0.0,
+                saturated_hold: 0.0,
             },
             torque: TorqueTuning {
                 np: table2::torque::NP,
@@ -286,6 +298,12 @@ impl Tuning {
         // §5.8: the CTC's held torque moves the plant up to 1.7e-7 of the bound off the ZOH
         // prediction; the margin keeps a plan on the bound from landing just past it.
         t.torque.dangle_margin = 1e-5;
+        // docs/design.md §5.9: four times the angle input weights while a planned angle rides
+        // its bound, for 1 s after. Ends the ±0.1 m cycle at rest (Dryden 3 m/s seed 7, 11 of
+        // the 800 combined-start runs of seeds 1-10), which the joins do not see (below their
+        // 0.15 m); the paper scenarios never reach the bound and are unchanged bit for bit.
+        t.attitude.saturated_qu_factor = 4.0;
+        t.attitude.saturated_hold = 1.0;
         t
     }
 
@@ -383,6 +401,17 @@ impl Tuning {
                 "torque-layer terminal LQR (input weight {r}) needs the roll and pitch angle \
                  weights qx > 0, not {} and {}",
                 q.qx[0], q.qx[1]
+            ));
+        }
+        let (f, h) = (a.saturated_qu_factor, a.saturated_hold);
+        if !(f.is_finite() && (0.0..=1e6).contains(&f)) {
+            return Err(format!(
+                "attitude saturated_qu_factor {f} must be finite and in [0, 1e6]"
+            ));
+        }
+        if !(h.is_finite() && (0.0..=60.0).contains(&h)) {
+            return Err(format!(
+                "attitude saturated_hold {h} s must be finite and in [0, 60]"
             ));
         }
         let hold = self.torque.terminal_lqr_hold;
@@ -616,6 +645,29 @@ mod tests {
         }
         t.torque.dangle_margin = 1e-5;
         assert!(t.validate().is_ok());
+        // The top layer's large-signal schedule (docs/design.md §5.9): on in `default`, off in
+        // `paper`, validated, and a tuning saved before its fields existed reads as off.
+        assert_eq!(
+            (p.attitude.saturated_qu_factor, p.attitude.saturated_hold),
+            (0.0, 0.0)
+        );
+        for (f, h) in [
+            (-1.0, 1.0),
+            (f64::NAN, 1.0),
+            (4.0, -0.1),
+            (4.0, 61.0),
+            (4.0, f64::NAN),
+        ] {
+            let mut t = Tuning::default_tuning();
+            t.attitude.saturated_qu_factor = f;
+            t.attitude.saturated_hold = h;
+            assert!(t.validate().is_err(), "factor {f}, hold {h}");
+        }
+        let json = serde_json::to_string(&Tuning::paper()).unwrap();
+        let old = json.replace(",\"saturated_qu_factor\":0.0,\"saturated_hold\":0.0", "");
+        assert_ne!(old, json);
+        let back: Tuning = serde_json::from_str(&old).unwrap();
+        assert_eq!(back, Tuning::paper());
     }
 
     /// The torque layer's terminal LQR option (docs/design.md §6.5) is off in `paper`, at 40

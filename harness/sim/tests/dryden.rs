@@ -184,14 +184,12 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
     }
 }
 
-/// Known shortfall (docs/design.md §5.6, §6.5): the whole of issue 10 item 2. At sigma_u = 3 m/s
-/// 8 of the 20 seeds of `mpc_dob` (and of `mpc`) still end off the path 15 s after the
-/// turbulence: most in the vertical cycle of the rate-limited thrust (1-4 m of height error,
-/// the thrust at a bound), one in the horizontal cycle with a planned angle at its bound.
-/// Most are slow returns: run on to 40 s (`RUN=40 ... dryden_probe`) two remain, seed 5 (3 cm,
-/// still closing) and seed 7 (a sustained ±0.1 m horizontal cycle at rest, docs/design.md §5.6).
+/// Known shortfall (docs/design.md §5.6, §5.9, §6.5): the whole of issue 10 item 2. At
+/// sigma_u = 3 m/s 6 of the 20 seeds of `mpc_dob` (8 of `mpc`) still end off the path 15 s after
+/// the turbulence: slow returns from metres off, not cycles (run on to 40 s, `RUN=40 ...
+/// dryden_probe`, one remains, seed 5, 3 cm and closing).
 #[test]
-#[ignore = "known shortfall: sigma_u 3 m/s, 8 seeds (docs/design.md §5.6)"]
+#[ignore = "known shortfall: sigma_u 3 m/s, 6 seeds (docs/design.md §5.6)"]
 fn observer_no_worse_than_mpc_and_no_sustained_oscillation_at_every_intensity() {
     let t = measure(Tuning::default_tuning());
     let bad = t

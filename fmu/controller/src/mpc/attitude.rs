@@ -83,6 +83,10 @@ fn input_jacobian_sc(m: f64, u: [f64; 3], (sp, cp): (f64, f64)) -> ([[f64; 3]; 3
     )
 }
 
+/// Relative tolerance of "the applied angle sits at its bound" (the schedule's trigger): the
+/// clip in `step` puts an angle planned past the bound exactly on it.
+const AT_BOUND_REL: f64 = 1e-9;
+
 pub struct AttitudeMpc {
     n: usize,
     dt: f64,
@@ -125,6 +129,18 @@ pub struct AttitudeMpc {
     plan: Vec<[f64; 3]>,
     /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
     u_prev: [f64; 3],
+    /// The large-signal schedule (`AttitudeTuning::saturated_qu_factor`, docs/design.md §5.9):
+    /// `M' D M` with the angle weights scaled (`None`: off), whether the next solve uses it, and
+    /// the samples in a row no planned angle applied has been at its bound.
+    saturated: Option<Saturated>,
+}
+
+/// The top layer's large-signal schedule (docs/design.md §5.9).
+struct Saturated {
+    p_const: Vec<f64>,
+    active: bool,
+    off: u32,
+    hold: u32,
 }
 
 impl AttitudeMpc {
@@ -194,6 +210,18 @@ impl AttitudeMpc {
         let hover = [model.hover_thrust(), 0.0, 0.0];
         let spread: Vec<Spread> = seg.iter().map(|&(b, w)| Spread::new(b, w)).collect();
         let p_const = input_weight_hessian(tun, &spread, nv);
+        // Prepared once, like `p_const`: a switch changes which constant part is added.
+        let saturated = (tun.saturated_qu_factor > 1.0).then(|| {
+            let mut scaled = *tun;
+            scaled.qu[1] *= tun.saturated_qu_factor;
+            scaled.qu[2] *= tun.saturated_qu_factor;
+            Saturated {
+                p_const: input_weight_hessian(&scaled, &spread, nv),
+                active: false,
+                off: 0,
+                hold: (tun.saturated_hold / dt).round() as u32,
+            }
+        });
         // The fast path: per (step, input) the box and the rate rows as two-sided rows.
         let fast_rows: Vec<FastRow> = (0..nz)
             .flat_map(|j| {
@@ -239,6 +267,7 @@ impl AttitudeMpc {
             spread,
             qz: vec![0.0; nz],
             p_const,
+            saturated,
             p_acc: vec![0.0; nv * nv],
             plan: vec![hover; n],
             u_prev: hover,
@@ -572,10 +601,13 @@ impl AttitudeMpc {
                 }
             }
         }
+        let pc = match &self.saturated {
+            Some(sat) if sat.active => &sat.p_const,
+            _ => &self.p_const,
+        };
         for j in 0..nv {
             for i in 0..=j {
-                self.qp.p[upper_index(i, j)] =
-                    acc[i * nv + j] + acc[j * nv + i] + self.p_const[i * nv + j];
+                self.qp.p[upper_index(i, j)] = acc[i * nv + j] + acc[j * nv + i] + pc[i * nv + j];
             }
         }
     }
@@ -630,6 +662,19 @@ impl AttitudeMpc {
             };
         }
         self.u_prev = self.plan[0];
+        if let Some(sat) = &mut self.saturated {
+            // An applied angle at its bound is the large-signal regime; the scaled weights from
+            // the next step on, until `hold` steps in a row without one (hysteresis: a swing
+            // leaves the bound between its reversals).
+            let a = self.tun.angle_max * (1.0 - AT_BOUND_REL);
+            if self.u_prev[1].abs() >= a || self.u_prev[2].abs() >= a {
+                sat.off = 0;
+                sat.active = true;
+            } else {
+                sat.off = sat.off.saturating_add(1);
+                sat.active = sat.active && sat.off < sat.hold;
+            }
+        }
         stats
     }
 
@@ -671,6 +716,10 @@ impl AttitudeMpc {
         let hover = [self.model.hover_thrust(), 0.0, 0.0];
         self.plan.fill(hover);
         self.u_prev = hover;
+        if let Some(sat) = &mut self.saturated {
+            sat.active = false;
+            sat.off = 0;
+        }
     }
 
     /// `u_prev` then the plan, `3 (Np + 1)` values.
@@ -680,10 +729,14 @@ impl AttitudeMpc {
             out.extend_from_slice(u);
         }
         self.qp.save(out);
+        if let Some(sat) = &self.saturated {
+            out.push(f64::from(u8::from(sat.active)));
+            out.push(f64::from(sat.off));
+        }
     }
 
     pub fn state_len(&self) -> usize {
-        3 * (self.n + 1) + self.qp.state_len()
+        3 * (self.n + 1) + self.qp.state_len() + if self.saturated.is_some() { 2 } else { 0 }
     }
 
     pub fn load(&mut self, s: &[f64]) {
@@ -697,7 +750,14 @@ impl AttitudeMpc {
         for (k, u) in self.plan.iter_mut().enumerate() {
             u.copy_from_slice(&s[3 + 3 * k..6 + 3 * k]);
         }
-        self.qp.load(&s[3 * (self.n + 1)..]);
+        let k = 3 * (self.n + 1);
+        let nq = self.qp.state_len();
+        self.qp.load(&s[k..k + nq]);
+        if let Some(sat) = &mut self.saturated {
+            // A saved state has 0 or 1 and a count; anything else reads as its nearest meaning.
+            sat.active = s[k + nq] >= 0.5;
+            sat.off = s[k + nq + 1].clamp(0.0, f64::from(u32::MAX)) as u32;
+        }
     }
 }
 
@@ -1073,6 +1133,60 @@ mod tests {
             assert_eq!(applied, plan[1][c].clamp(prev[c] - du[c], prev[c] + du[c]));
         }
         assert_eq!(&mpc.plan()[1..n - 1], &plan[2..n]);
+    }
+
+    /// The large-signal schedule (docs/design.md §5.9): a start 0.5 m off in x asks for the
+    /// full pitch, which switches the scaled angle weights on; `hold` steps in a row with no
+    /// applied angle at its bound switch them off; the flag and the count go through
+    /// `save`/`load`, `reset` clears them, and `paper` has no schedule (its state is shorter).
+    #[test]
+    fn saturated_angle_weights_switch_at_the_bound_with_hysteresis() {
+        use crate::reference::{Reference, ReferenceConfig};
+        let model = QuadParams::default();
+        let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
+        let tun = crate::tuning::Tuning::default_tuning().attitude;
+        assert_eq!((tun.saturated_qu_factor, tun.saturated_hold), (4.0, 1.0));
+        let (n, dt) = (tun.np, 0.01);
+        let refs: Vec<RefSample> = (0..=n).map(|s| reference.sample(s as f64 * dt)).collect();
+        let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
+        let r0 = &refs[0];
+        let on = |m: &AttitudeMpc| m.saturated.as_ref().map(|s| (s.active, s.off));
+        let mut far = [r0.pos[0] - 0.5, r0.pos[1], r0.pos[2], 0.0, 0.0, 0.0];
+        let mut k = 0;
+        while on(&mpc) != Some((true, 0)) {
+            mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+            k += 1;
+            assert!(k < 200, "the pitch never reached its bound");
+        }
+        assert!(mpc.u_prev()[2].abs() >= tun.angle_max * (1.0 - AT_BOUND_REL));
+        let mut saved = Vec::new();
+        mpc.save(&mut saved);
+        assert_eq!(saved.len(), mpc.state_len());
+        assert_eq!(&saved[saved.len() - 2..], &[1.0, 0.0]);
+        // On the reference, with the plan brought back: off after exactly `hold` steps off the
+        // bound.
+        far = [r0.pos[0], r0.pos[1], r0.pos[2], 0.0, 0.0, 0.0];
+        let hold = (tun.saturated_hold / dt).round() as u32;
+        let mut steps_off = 0;
+        for _ in 0..2000 {
+            mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+            let a = tun.angle_max * (1.0 - AT_BOUND_REL);
+            let at = mpc.u_prev()[1].abs() >= a || mpc.u_prev()[2].abs() >= a;
+            steps_off = if at { 0 } else { steps_off + 1 };
+            assert_eq!(on(&mpc), Some((steps_off < hold, steps_off)));
+            if steps_off > hold {
+                break;
+            }
+        }
+        assert_eq!(on(&mpc).map(|s| s.0), Some(false));
+        let mut other = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
+        other.load(&saved);
+        assert_eq!(on(&other), Some((true, 0)));
+        other.reset();
+        assert_eq!(on(&other), Some((false, 0)));
+        let paper = crate::tuning::Tuning::paper().attitude;
+        let p = AttitudeMpc::new(&paper, dt, &model, &refs[..=paper.np], QpSolver::default());
+        assert!(p.unwrap().saturated.is_none());
     }
 
     /// The input Jacobian matches central differences of `(T/m) R e3`.
