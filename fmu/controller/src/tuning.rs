@@ -79,12 +79,13 @@ pub struct AttitudeTuning {
     /// (docs/design.md §5.8). The plan's first sample then enters the model from step 1 on.
     #[serde(default)]
     pub first_step_from_rate: bool,
-    /// The large-signal regime of the two layers (docs/design.md §5.9): once a planned roll or
-    /// pitch applied sits at its bound, the input weights of both angles are this many times
-    /// `qu` until no planned angle has been at its bound for `saturated_hold` (s). `<= 1`: off
-    /// (the paper's fixed weights). The top layer's 0.2 s horizon asks for the full tilt for any
-    /// error above about 2 cm and reverses it at the angle-rate bound, faster than `tau'` can;
-    /// weighing the angles more there slows those swings to what the inner loop follows.
+    /// The large-signal regime of the two layers (docs/design.md §5.9): once an applied input
+    /// (`T`, `phi*`, `theta*`) sits at its box bound, the input weights are this many times
+    /// `qu` until none has been at its bound for `saturated_hold` (s). `<= 1`: off (the paper's
+    /// fixed weights). The top layer's 0.2 s horizon asks for the full tilt (or thrust) for any
+    /// error above a few cm and reverses it at its rate bound, faster than the inner loop (or
+    /// the thrust-rate bound over the swing) follows; weighing the inputs more there slows the
+    /// swings to what is followed.
     #[serde(default)]
     pub saturated_qu_factor: f64,
     #[serde(default)]
@@ -298,10 +299,11 @@ impl Tuning {
         // §5.8: the CTC's held torque moves the plant up to 1.7e-7 of the bound off the ZOH
         // prediction; the margin keeps a plan on the bound from landing just past it.
         t.torque.dangle_margin = 1e-5;
-        // docs/design.md §5.9: four times the angle input weights while a planned angle rides
-        // its bound, for 1 s after. Ends the ±0.1 m cycle at rest (Dryden 3 m/s seed 7, 11 of
+        // docs/design.md §5.9: four times the input weights while an applied input rides its
+        // box bound, for 1 s after. Ends the ±0.1 m cycle at rest (Dryden 3 m/s seed 7, 11 of
         // the 800 combined-start runs of seeds 1-10), which the joins do not see (below their
-        // 0.15 m); the paper scenarios never reach the bound and are unchanged bit for bit.
+        // 0.15 m), and shortens the returns after strong gusts; the paper scenarios never reach
+        // a bound and are unchanged bit for bit.
         t.attitude.saturated_qu_factor = 4.0;
         t.attitude.saturated_hold = 1.0;
         t

@@ -9,7 +9,7 @@
 //! in a sustained oscillation (a cycle the loop keeps up by itself), whatever the turbulence
 //! forced before. The IAE is the scenario's, over the first 10 s.
 //!
-//! Release only, 160 closed loops of 25 s: `cargo test --release -p quad-sim --test dryden`.
+//! Release only, 160 closed loops of 25 s and 40 of 40 s: `cargo test --release -p quad-sim --test dryden`.
 
 use quad_controller::build::{build_controller, reference_for};
 use quad_controller::controller::ControllerKind;
@@ -34,8 +34,9 @@ struct Outcome {
     failures: usize,
 }
 
-/// One run: the turbulence as the plant's wind input up to `DURATION`, still air after it.
-fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
+/// One run of `length` s: the turbulence as the plant's wind input up to `DURATION`, still air
+/// after it.
+fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64, length: f64) -> Outcome {
     let model = QuadParams::default();
     let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
@@ -49,7 +50,7 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
     // Sampled every 0.01 s and held, as the plant's own Dryden profile is.
     let mut wind = Wind::new(dryden_wind(seed, sigma)).unwrap();
     let dt = tuning.dt;
-    let n = (RUN_LENGTH / dt).round() as usize;
+    let n = (length / dt).round() as usize;
     let mut samples = Vec::with_capacity(n);
     for k in 0..n {
         let t = k as f64 * dt;
@@ -65,7 +66,7 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
             .step(&cmd, w, dt)
             .unwrap_or_else(|e| panic!("{} seed {seed} sigma {sigma}: {e}", kind.name()));
     }
-    let f = quad_sim::dryden_figures(&samples, &tuning, model.hover_thrust(), RUN_LENGTH - dt);
+    let f = quad_sim::dryden_figures(&samples, &tuning, model.hover_thrust(), length - dt);
     Outcome {
         iae: f.iae,
         tail: f.tail,
@@ -76,15 +77,22 @@ fn run(kind: ControllerKind, tuning: Tuning, seed: u64, sigma: f64) -> Outcome {
 
 /// Runs the seeds of one controller and intensity on two threads (the machine's cores).
 fn seeds(kind: ControllerKind, tuning: Tuning, sigma: f64) -> Vec<Outcome> {
+    seeds_for(kind, tuning, sigma, RUN_LENGTH)
+}
+
+fn seeds_for(kind: ControllerKind, tuning: Tuning, sigma: f64, length: f64) -> Vec<Outcome> {
     let all: Vec<u64> = (1..=SEEDS).collect();
     let (a, b) = all.split_at(all.len() / 2);
     std::thread::scope(|s| {
         let h = s.spawn(|| {
             a.iter()
-                .map(|&k| run(kind, tuning, k, sigma))
+                .map(|&k| run(kind, tuning, k, sigma, length))
                 .collect::<Vec<_>>()
         });
-        let mut rb: Vec<_> = b.iter().map(|&k| run(kind, tuning, k, sigma)).collect();
+        let mut rb: Vec<_> = b
+            .iter()
+            .map(|&k| run(kind, tuning, k, sigma, length))
+            .collect();
         let mut ra = h.join().unwrap();
         ra.append(&mut rb);
         ra
@@ -184,12 +192,38 @@ fn observer_no_worse_than_mpc_under_dryden_turbulence() {
     }
 }
 
-/// Known shortfall (docs/design.md §5.6, §5.9, §6.5): the whole of issue 10 item 2. At
-/// sigma_u = 3 m/s 6 of the 20 seeds of `mpc_dob` (8 of `mpc`) still end off the path 15 s after
-/// the turbulence: slow returns from metres off, not cycles (run on to 40 s, `RUN=40 ...
-/// dryden_probe`, one remains, seed 5, 3 cm and closing).
+/// At 3 m/s, what the 25 s runs cannot tell apart: with the still air run on to 40 s no seed
+/// of either controller is still off the path (under 2 cm over the last 5 s), so none of them
+/// was in a sustained oscillation; the ones off at 25 s were slow returns from metres off (the
+/// ignored test below). Zero violations and failed solves. Before the top layer's large-signal
+/// schedule (docs/design.md §5.9) seed 7 of `mpc_dob` stayed in a ±0.1 m cycle at rest.
 #[test]
-#[ignore = "known shortfall: sigma_u 3 m/s, 6 seeds (docs/design.md §5.6)"]
+#[cfg_attr(debug_assertions, ignore = "release only")]
+fn no_sustained_oscillation_at_3_m_s_given_the_time_to_return() {
+    let mut problems = Vec::new();
+    for kind in [ControllerKind::Mpc, ControllerKind::MpcDob] {
+        let out = seeds_for(kind, Tuning::default_tuning(), 3.0, 40.0);
+        for (seed, o) in (1..).zip(&out) {
+            if o.tail >= SETTLE_TOLERANCE || o.violations > 0 || o.failures > 0 {
+                problems.push(format!(
+                    "{} seed {seed}: tail {:.4} m, {} violations, {} failed solves",
+                    kind.name(),
+                    o.tail,
+                    o.violations,
+                    o.failures
+                ));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// Known shortfall (docs/design.md §5.6, §5.9, §6.5): the whole of issue 10 item 2 in the 25 s
+/// runs. At sigma_u = 3 m/s 2 of the 20 seeds of `mpc_dob` (5 of `mpc`) are still returning 15 s
+/// after the turbulence (seed 4 0.74 m, seed 19 0.07 m off); by 40 s every seed is back (the
+/// test above).
+#[test]
+#[ignore = "known shortfall: sigma_u 3 m/s, 2 seeds still returning at 25 s (docs/design.md §5.6)"]
 fn observer_no_worse_than_mpc_and_no_sustained_oscillation_at_every_intensity() {
     let t = measure(Tuning::default_tuning());
     let bad = t

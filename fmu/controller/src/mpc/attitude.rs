@@ -130,8 +130,8 @@ pub struct AttitudeMpc {
     /// Input applied at the previous sample (`[m g, 0, 0]` at the start).
     u_prev: [f64; 3],
     /// The large-signal schedule (`AttitudeTuning::saturated_qu_factor`, docs/design.md §5.9):
-    /// `M' D M` with the angle weights scaled (`None`: off), whether the next solve uses it, and
-    /// the samples in a row no planned angle applied has been at its bound.
+    /// `M' D M` with the input weights scaled (`None`: off), whether the next solve uses it, and
+    /// the samples in a row no applied input has been at its box bound.
     saturated: Option<Saturated>,
 }
 
@@ -213,8 +213,7 @@ impl AttitudeMpc {
         // Prepared once, like `p_const`: a switch changes which constant part is added.
         let saturated = (tun.saturated_qu_factor > 1.0).then(|| {
             let mut scaled = *tun;
-            scaled.qu[1] *= tun.saturated_qu_factor;
-            scaled.qu[2] *= tun.saturated_qu_factor;
+            scaled.qu = tun.qu.map(|q| q * tun.saturated_qu_factor);
             Saturated {
                 p_const: input_weight_hessian(&scaled, &spread, nv),
                 active: false,
@@ -663,11 +662,14 @@ impl AttitudeMpc {
         }
         self.u_prev = self.plan[0];
         if let Some(sat) = &mut self.saturated {
-            // An applied angle at its bound is the large-signal regime; the scaled weights from
-            // the next step on, until `hold` steps in a row without one (hysteresis: a swing
-            // leaves the bound between its reversals).
+            // An applied input at its box bound is the large-signal regime; the scaled weights
+            // from the next step on, until `hold` steps in a row without one (hysteresis: a
+            // swing leaves the bound between its reversals).
             let a = self.tun.angle_max * (1.0 - AT_BOUND_REL);
-            if self.u_prev[1].abs() >= a || self.u_prev[2].abs() >= a {
+            let t = &self.tun;
+            let thrust_at = self.u_prev[0] >= t.t_max * (1.0 - AT_BOUND_REL)
+                || self.u_prev[0] <= t.t_min * (1.0 + AT_BOUND_REL);
+            if self.u_prev[1].abs() >= a || self.u_prev[2].abs() >= a || thrust_at {
                 sat.off = 0;
                 sat.active = true;
             } else {
@@ -1136,7 +1138,7 @@ mod tests {
     }
 
     /// The large-signal schedule (docs/design.md §5.9): a start 0.5 m off in x asks for the
-    /// full pitch, which switches the scaled angle weights on; `hold` steps in a row with no
+    /// full pitch, which switches the scaled input weights on; `hold` steps in a row with no
     /// applied angle at its bound switch them off; the flag and the count go through
     /// `save`/`load`, `reset` clears them, and `paper` has no schedule (its state is shorter).
     #[test]
@@ -1171,7 +1173,11 @@ mod tests {
         for _ in 0..2000 {
             mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
             let a = tun.angle_max * (1.0 - AT_BOUND_REL);
-            let at = mpc.u_prev()[1].abs() >= a || mpc.u_prev()[2].abs() >= a;
+            let u = mpc.u_prev();
+            let at = u[1].abs() >= a
+                || u[2].abs() >= a
+                || u[0] >= tun.t_max * (1.0 - AT_BOUND_REL)
+                || u[0] <= tun.t_min * (1.0 + AT_BOUND_REL);
             steps_off = if at { 0 } else { steps_off + 1 };
             assert_eq!(on(&mpc), Some((steps_off < hold, steps_off)));
             if steps_off > hold {
