@@ -756,8 +756,8 @@ fn leak(s: &str) -> &'static str {
 
 /// The thrust before the start (`T_prev0`) far from the feasible band once made the first
 /// attitude QP infeasible and the fallback's clamp panic (fmi2Fatal at t = 0). 1, 5.6 and 10 N:
-/// both MPC controllers initialize and fly 100 steps with fmi2OK and finite commands inside
-/// the thrust box (they start from the nearest bound).
+/// both MPC controllers initialize with a warning that names the parameter, and fly 100 steps
+/// with fmi2OK and finite commands inside the thrust box (they start from the nearest bound).
 #[test]
 fn previous_thrust_far_from_hover_runs_through_the_fmu() {
     let m = Model::open(CONTROLLER);
@@ -766,7 +766,18 @@ fn previous_thrust_far_from_hover_runs_through_the_fmu() {
     for kind in [1, 2] {
         for t_prev0 in [1.0, 5.6, 10.0] {
             let c = m.instantiate("t_prev0");
+            let mark = c.mark();
             c.initialize(&[P::I("controller", kind), P::R("T_prev0", t_prev0)]);
+            // Said at initialization, not only clipped (the MPC keeps model_m's mass then).
+            let said = c.lines_since(mark).iter().any(|l| {
+                l.status == WARNING
+                    && l.message.contains("T_prev0")
+                    && l.message.contains("model_m")
+            });
+            assert!(
+                said,
+                "controller {kind}, T_prev0 = {t_prev0}: no warning logged"
+            );
             let (t_min, t_max) = (c.get_r("T_min"), c.get_r("T_max"));
             // Before the first step the command is the held thrust, clipped as every command is:
             // a Jacobi master applies it over the first step.

@@ -232,13 +232,16 @@ impl Model for QuadControllerFmu {
         let built = Self::build(&self.s)?;
         self.out = Self::resting_outputs(&built, built.reference.t_start());
         let (t_prev0, a) = (self.s.t_prev0_in_force(), &built.tuning.attitude);
-        if !(a.t_min..=a.t_max).contains(&t_prev0) {
+        // `model_held_by`: a hover on or past a thrust bound leaves no margin to fly in.
+        if !(a.t_min < t_prev0 && t_prev0 < a.t_max) {
             log.warning(&format!(
-                "T_prev0 = {t_prev0} N is outside [T_min, T_max] = [{}, {}] N: the controller \
-                 starts from the nearest bound, {} N",
+                "T_prev0 = {t_prev0} N is not inside (T_min, T_max) = ({}, {}) N: the controller \
+                 starts from the nearest bound, {} N, and the MPC keeps the mass of model_m \
+                 ({} kg) instead of taking T_prev0 / g",
                 a.t_min,
                 a.t_max,
-                t_prev0.clamp(a.t_min, a.t_max)
+                t_prev0.clamp(a.t_min, a.t_max),
+                self.s.model.m
             ));
         }
         // Some tools cannot set enumerations (docs/fmu-interface.md): say what runs.

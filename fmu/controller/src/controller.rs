@@ -1,7 +1,7 @@
 //! The one interface every controller implements (issue 2 item 6): measurement and time in,
 //! `(T, tau)` plus diagnostics out.
 
-use quad_model::{State, Wrench};
+use quad_model::{QuadParams, State, Wrench};
 use serde::{Deserialize, Serialize};
 
 /// Which controller: the FMU's `controller` enumeration, in this order (1-based there).
@@ -181,4 +181,43 @@ pub trait Controller: Send {
     /// identically after `load_state` on a controller built from the same configuration.
     fn save_state(&self) -> Vec<f64>;
     fn load_state(&mut self, s: &[f64]) -> Result<(), ControllerError>;
+}
+
+/// The model of a vehicle held at rest by `thrust` (docs/design.md §5.6): `nominal` with the mass
+/// `thrust / g`, which the MPC layers and the prediction of `input_delay` take. A thrust
+/// strictly inside `(t_min, t_max)` only: a vehicle whose hover is at or past a thrust bound has
+/// no margin to fly in, no reference or join fits it, and the nominal model is kept (the FMU
+/// says so when it initializes). The model's own hover, or a non-finite thrust, keeps it too.
+pub fn model_held_by(nominal: &QuadParams, thrust: f64, t_min: f64, t_max: f64) -> QuadParams {
+    let mut model = *nominal;
+    if t_min < thrust && thrust < t_max && thrust != nominal.hover_thrust() {
+        model.m = thrust / nominal.g;
+    }
+    model
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The held-thrust mass rule: another hover inside the box gives `T / g`; the model's hover,
+    /// a thrust on or past a bound, and a non-finite one keep the nominal model, bit for bit.
+    #[test]
+    fn model_held_by_takes_the_mass_only_inside_the_thrust_box() {
+        let m = QuadParams::default();
+        let held = model_held_by(&m, 5.1, 4.5, 5.5);
+        assert_eq!(held.m, 5.1 / m.g);
+        assert_eq!(QuadParams { m: m.m, ..held }, m);
+        for t in [
+            m.hover_thrust(),
+            4.5,
+            5.5,
+            4.0,
+            6.0,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
+            assert_eq!(model_held_by(&m, t, 4.5, 5.5), m, "thrust {t}");
+        }
+    }
 }

@@ -44,7 +44,7 @@
 //!
 //! `input_delay = 0` is a pass-through: the wrapped controller's outputs, bitwise.
 
-use crate::controller::{Controller, ControllerError, ControllerKind, Diagnostics};
+use crate::controller::{Controller, ControllerError, ControllerKind, Diagnostics, model_held_by};
 use crate::predict::predict;
 use quad_model::{QuadParams, State, Wrench};
 use std::time::Instant;
@@ -215,20 +215,16 @@ impl Controller for DelayCompensated {
     /// The thrust before the start is also the thrust of the hover command the master applies
     /// until the first commands arrive (the study's delayed loop and a Jacobi master alike).
     ///
-    /// The prediction takes the mass the held thrust implies, `T / g` (docs/design.md §5.6), as
-    /// the two-layer MPC does: a vehicle held at rest by `T` has that mass whatever `model_m`
+    /// The prediction takes the mass the held thrust implies, `T / g` (`model_held_by`,
+    /// docs/design.md §5.6), as the two-layer MPC does: a vehicle held at rest by `T` has that mass whatever `model_m`
     /// says, and a prediction with another mass than the plant's drifts by the difference over
     /// every delayed sample.
     fn set_previous_thrust(&mut self, thrust: f64) {
         self.inner.set_previous_thrust(thrust);
         if thrust.is_finite() {
             let (lo, hi) = self.thrust_box;
-            let held = thrust.clamp(lo, hi);
-            self.model = self.nominal;
-            if held > 0.0 && held != self.nominal.hover_thrust() {
-                self.model.m = held / self.nominal.g;
-            }
-            self.pending = [hover(held); MAX_INPUT_DELAY];
+            self.model = model_held_by(&self.nominal, thrust, lo, hi);
+            self.pending = [hover(thrust.clamp(lo, hi)); MAX_INPUT_DELAY];
         }
     }
 

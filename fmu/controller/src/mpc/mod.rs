@@ -20,6 +20,7 @@ pub mod torque;
 
 use crate::controller::{
     Controller, ControllerError, ControllerKind, Diagnostics, LayerStats, SolveStatus,
+    model_held_by,
 };
 use crate::ctc::ctc_torque;
 use crate::reference::join::{self, Join, JoinLimits, JoinReport, Tracked, YawJoin};
@@ -205,10 +206,10 @@ impl TwoLayerMpc {
         self.stats
     }
 
-    /// Steps of the in-flight re-plan's cooldown.
     /// Rebuilds the layers, the joins' limits and the observer for `model` (the nominal one with
-    /// another mass), keeping the base reference; a model that fails to build leaves the
-    /// controller as it was (it cannot: the mass is finite and > 0, the rest validated).
+    /// the mass of `model_held_by`, whose hover is strictly inside the thrust box), keeping the
+    /// base reference. The nominal model built, so does that one; were it not to, the
+    /// controller stays as it was.
     fn rebuild_for(&mut self, model: &QuadParams) {
         if model == &self.model {
             return;
@@ -225,6 +226,7 @@ impl TwoLayerMpc {
         }
     }
 
+    /// Steps of the in-flight re-plan's cooldown.
     fn cooldown_steps(&self) -> u64 {
         (self.tuning.replan_cooldown / self.dt).round() as u64
     }
@@ -503,15 +505,9 @@ impl Controller for TwoLayerMpc {
     /// of the right mass tracks as the nominal loop does, where an observer can only learn the
     /// difference after the vehicle has sagged.
     fn set_previous_thrust(&mut self, thrust: f64) {
-        if thrust.is_finite() {
-            let a = &self.tuning.attitude;
-            let held = thrust.clamp(a.t_min, a.t_max);
-            let mut model = self.nominal;
-            if held != self.nominal.hover_thrust() {
-                model.m = held / self.nominal.g;
-            }
-            self.rebuild_for(&model);
-        }
+        let a = &self.tuning.attitude;
+        let model = model_held_by(&self.nominal, thrust, a.t_min, a.t_max);
+        self.rebuild_for(&model);
         self.att.set_previous_thrust(thrust);
         let held = self.att.u_prev()[0];
         self.d_prior = [0.0, 0.0, self.model.g - held / self.model.m];
