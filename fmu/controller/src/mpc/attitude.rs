@@ -83,9 +83,19 @@ fn input_jacobian_sc(m: f64, u: [f64; 3], (sp, cp): (f64, f64)) -> ([[f64; 3]; 3
     )
 }
 
-/// Relative tolerance of "the applied angle sits at its bound" (the schedule's trigger): the
-/// clip in `step` puts an angle planned past the bound exactly on it.
+/// Relative tolerance of "the applied input sits at its bound" (the schedule's trigger): the
+/// clip in `step` puts an input planned past the bound exactly on it.
 const AT_BOUND_REL: f64 = 1e-9;
+
+/// Whether the applied `u = [T, phi*, theta*]` has an input at its box bound: the large-signal
+/// regime of docs/design.md §5.9.
+fn at_a_box_bound(tun: &AttitudeTuning, u: [f64; 3]) -> bool {
+    let a = tun.angle_max * (1.0 - AT_BOUND_REL);
+    u[1].abs() >= a
+        || u[2].abs() >= a
+        || u[0] >= tun.t_max * (1.0 - AT_BOUND_REL)
+        || u[0] <= tun.t_min * (1.0 + AT_BOUND_REL)
+}
 
 pub struct AttitudeMpc {
     n: usize,
@@ -665,11 +675,7 @@ impl AttitudeMpc {
             // An applied input at its box bound is the large-signal regime; the scaled weights
             // from the next step on, until `hold` steps in a row without one (hysteresis: a
             // swing leaves the bound between its reversals).
-            let a = self.tun.angle_max * (1.0 - AT_BOUND_REL);
-            let t = &self.tun;
-            let thrust_at = self.u_prev[0] >= t.t_max * (1.0 - AT_BOUND_REL)
-                || self.u_prev[0] <= t.t_min * (1.0 + AT_BOUND_REL);
-            if self.u_prev[1].abs() >= a || self.u_prev[2].abs() >= a || thrust_at {
+            if at_a_box_bound(&self.tun, self.u_prev) {
                 sat.off = 0;
                 sat.active = true;
             } else {
@@ -1138,11 +1144,13 @@ mod tests {
     }
 
     /// The large-signal schedule (docs/design.md §5.9): a start 0.5 m off in x asks for the
-    /// full pitch, which switches the scaled input weights on; `hold` steps in a row with no
-    /// applied angle at its bound switch them off; the flag and the count go through
-    /// `save`/`load`, `reset` clears them, and `paper` has no schedule (its state is shorter).
+    /// full pitch, which switches the scaled input weights on, and the next plan is that of the
+    /// scaled weights (a layer without the schedule, stepped alike, plans the same until then and
+    /// otherwise after); `hold` steps in a row with no applied input at its bound switch them
+    /// off; the flag and the count go through `save`/`load`, `reset` clears them, and `paper` has
+    /// no schedule (its state is shorter).
     #[test]
-    fn saturated_angle_weights_switch_at_the_bound_with_hysteresis() {
+    fn saturated_input_weights_switch_at_the_bound_with_hysteresis() {
         use crate::reference::{Reference, ReferenceConfig};
         let model = QuadParams::default();
         let reference = Reference::new(&ReferenceConfig::default(), &model).unwrap();
@@ -1151,16 +1159,41 @@ mod tests {
         let (n, dt) = (tun.np, 0.01);
         let refs: Vec<RefSample> = (0..=n).map(|s| reference.sample(s as f64 * dt)).collect();
         let mut mpc = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
+        let fixed = AttitudeTuning {
+            saturated_qu_factor: 0.0,
+            ..tun
+        };
+        let mut plain = AttitudeMpc::new(&fixed, dt, &model, &refs, QpSolver::default()).unwrap();
         let r0 = &refs[0];
         let on = |m: &AttitudeMpc| m.saturated.as_ref().map(|s| (s.active, s.off));
         let mut far = [r0.pos[0] - 0.5, r0.pos[1], r0.pos[2], 0.0, 0.0, 0.0];
         let mut k = 0;
         while on(&mpc) != Some((true, 0)) {
             mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+            plain.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+            assert_eq!(
+                mpc.plan(),
+                plain.plan(),
+                "step {k}: the schedule acted before its trigger"
+            );
             k += 1;
             assert!(k < 200, "the pitch never reached its bound");
         }
+        assert!(at_a_box_bound(&tun, mpc.u_prev()));
         assert!(mpc.u_prev()[2].abs() >= tun.angle_max * (1.0 - AT_BOUND_REL));
+        let mut twin = AttitudeMpc::new(&tun, dt, &model, &refs, QpSolver::default()).unwrap();
+        let mut st = Vec::new();
+        mpc.save(&mut st);
+        twin.load(&st);
+        mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+        plain.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+        assert_ne!(mpc.plan(), plain.plan(), "the scaled weights were not used");
+        twin.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
+        assert_eq!(
+            twin.plan(),
+            mpc.plan(),
+            "a loaded state plans as the original"
+        );
         let mut saved = Vec::new();
         mpc.save(&mut saved);
         assert_eq!(saved.len(), mpc.state_len());
@@ -1172,13 +1205,11 @@ mod tests {
         let mut steps_off = 0;
         for _ in 0..2000 {
             mpc.step(far, [0.0; 3], [0.0; 3], &refs, [0.0; 3]);
-            let a = tun.angle_max * (1.0 - AT_BOUND_REL);
-            let u = mpc.u_prev();
-            let at = u[1].abs() >= a
-                || u[2].abs() >= a
-                || u[0] >= tun.t_max * (1.0 - AT_BOUND_REL)
-                || u[0] <= tun.t_min * (1.0 + AT_BOUND_REL);
-            steps_off = if at { 0 } else { steps_off + 1 };
+            steps_off = if at_a_box_bound(&tun, mpc.u_prev()) {
+                0
+            } else {
+                steps_off + 1
+            };
             assert_eq!(on(&mpc), Some((steps_off < hold, steps_off)));
             if steps_off > hold {
                 break;
