@@ -509,3 +509,21 @@ fn draw(out: &Path, rows: &[ScoreRow]) -> Result<(), ScorecardError> {
     root.present().map_err(draw_err)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::figure;
+
+    /// Decimals while they show two significant digits, three significant digits below.
+    #[test]
+    fn figure_keeps_small_values_readable() {
+        assert_eq!(figure(0.0224, 4), "0.0224");
+        assert_eq!(figure(0.0018, 4), "0.0018");
+        assert_eq!(figure(0.00059, 4), "5.90e-4");
+        assert_eq!(figure(1.4287e-5, 4), "1.43e-5");
+        assert_eq!(figure(-2.0e-6, 4), "-2.00e-6");
+        assert_eq!(figure(0.0, 4), "0.0000");
+        assert_eq!(figure(34.2855, 4), "34.2855");
+        assert_eq!(figure(f64::NAN, 4), "NaN");
+    }
+}

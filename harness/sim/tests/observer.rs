@@ -16,16 +16,9 @@ use quad_model::QuadParams;
 use quad_sim::{RunResult, Scenario, run_with};
 use std::sync::Arc;
 
+/// `kind` under the `default` tuning, its model nominal, flying `plant` in `scenario`.
 fn fly(kind: ControllerKind, scenario: Scenario, plant: &QuadParams) -> RunResult {
-    fly_tuned(kind, scenario, plant, Tuning::default_tuning())
-}
-
-fn fly_tuned(
-    kind: ControllerKind,
-    scenario: Scenario,
-    plant: &QuadParams,
-    tuning: Tuning,
-) -> RunResult {
+    let tuning = Tuning::default_tuning();
     let model = QuadParams::default();
     let reference = Arc::new(reference_for(&tuning, &model, ReferenceConfig::default()).unwrap());
     let mut ctrl = build_controller(kind, &tuning, &model, reference.clone()).unwrap();
